@@ -1,0 +1,36 @@
+"""Error types raised by pipeseam.
+
+Every rejection of bad input is a :class:`PipeseamError`, which is a
+``ValueError`` so callers that already catch ``ValueError`` keep working.
+"""
+
+from __future__ import annotations
+
+
+class PipeseamError(ValueError):
+    """Base class of all errors raised by pipeseam for bad input."""
+
+
+class MeshError(PipeseamError):
+    """The triangulation given to the core is not usable (shape, values, topology)."""
+
+
+class SeamError(PipeseamError):
+    """A seam could not be solved on an otherwise valid mesh."""
+
+
+class MissingDependencyError(ImportError):
+    """An optional dependency (an extra of the package) is not installed."""
+
+
+def require(module: str, extra: str):
+    """Import ``module`` or raise :class:`MissingDependencyError` naming the extra to install."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise MissingDependencyError(
+            f"pipeseam needs the optional dependency {module!r} for this; "
+            f"install it with: pip install 'pipeseam[{extra}]'"
+        ) from exc

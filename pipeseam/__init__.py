@@ -10,6 +10,18 @@ The core works on plain ``(V, F)`` arrays (numpy/scipy only)::
 from __future__ import annotations
 
 from pipeseam.errors import MeshError, MissingDependencyError, PipeseamError, SeamError
+from pipeseam.mesh_topology import MeshTopology, validate_mesh
+from pipeseam.seam import Seam, estimate_axis_field, solve_seam
 
-__all__ = ["MeshError", "MissingDependencyError", "PipeseamError", "SeamError"]
+__all__ = [
+    "MeshError",
+    "MeshTopology",
+    "MissingDependencyError",
+    "PipeseamError",
+    "Seam",
+    "SeamError",
+    "estimate_axis_field",
+    "solve_seam",
+    "validate_mesh",
+]
 __version__ = "0.1.0"

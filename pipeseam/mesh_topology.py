@@ -1,0 +1,348 @@
+"""Mesh topology of a triangulated face: edges, adjacency, normals, boundary loops.
+
+Everything here is vectorised numpy over ``(V, F)`` arrays; :func:`validate_mesh`
+is the one place where bad input is rejected with a :class:`~pipeseam.errors.MeshError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from pipeseam.errors import MeshError
+
+__all__ = ["MeshTopology", "validate_mesh", "boundary_loops"]
+
+
+def _as_arrays(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        V = np.asarray(vertices)
+    except Exception as exc:  # ragged lists and the like
+        raise MeshError(f"vertices cannot be read as an array: {exc}") from None
+    try:
+        F = np.asarray(faces)
+    except Exception as exc:
+        raise MeshError(f"faces cannot be read as an array: {exc}") from None
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise MeshError(f"vertices must have shape (n, 3), got {V.shape}")
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise MeshError(f"faces must have shape (m, 3), got {F.shape}")
+    if not np.issubdtype(V.dtype, np.number) or np.issubdtype(V.dtype, np.complexfloating):
+        raise MeshError(f"vertices must be real numbers, got dtype {V.dtype}")
+    if F.dtype == bool or not np.issubdtype(F.dtype, np.integer):
+        raise MeshError(f"faces must have an integer dtype, got {F.dtype}")
+    if len(V) < 3 or len(F) < 1:
+        raise MeshError(f"mesh is empty: {len(V)} vertices, {len(F)} faces")
+    return V.astype(np.float64, copy=False), F.astype(np.int64, copy=False)
+
+
+def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int = 2):
+    """Check a triangulated face and return it as ``(V float64, F int64)``.
+
+    Parameters
+    ----------
+    vertices : (n, 3) array_like of float
+    faces : (m, 3) array_like of int (any integer dtype)
+    max_loops, min_loops : int
+        Accepted number of boundary loops (an annulus by default: exactly 2).
+        ``max_loops=None`` accepts any number >= ``min_loops`` (faces with holes).
+
+    Returns
+    -------
+    V : (n, 3) float64
+    F : (m, 3) int64
+    topo : MeshTopology
+
+    Raises
+    ------
+    MeshError
+        Wrong shapes or dtypes, indices out of range, NaN or infinite coordinates,
+        degenerate triangles, unused vertices, inconsistent orientation, non-manifold
+        edges or vertices, several connected components, a handle, or a wrong number
+        of boundary loops. The message names the offending element.
+    """
+    V, F = _as_arrays(vertices, faces)
+    n = len(V)
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise MeshError(
+            f"{int(bad.sum())} vertices have NaN or infinite coordinates (first: vertex {i} = {V[i]})"
+        )
+    lo, hi = int(F.min()), int(F.max())
+    if lo < 0 or hi >= n:
+        f = int(np.flatnonzero(((F < 0) | (F >= n)).any(axis=1))[0])
+        raise MeshError(
+            f"face indices out of range [0, {n}): face {f} = {F[f].tolist()}"
+        )
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    if rep.any():
+        f = int(np.flatnonzero(rep)[0])
+        raise MeshError(f"{int(rep.sum())} degenerate triangles repeat a vertex (first: face {f} = {F[f].tolist()})")
+    e01 = V[F[:, 1]] - V[F[:, 0]]
+    e02 = V[F[:, 2]] - V[F[:, 0]]
+    area2 = np.linalg.norm(np.cross(e01, e02), axis=1)
+    scale2 = np.maximum((e01**2).sum(1), (e02**2).sum(1))
+    zero = area2 <= 1e-12 * np.maximum(scale2, np.finfo(float).tiny)
+    if zero.any():
+        f = int(np.flatnonzero(zero)[0])
+        raise MeshError(
+            f"{int(zero.sum())} degenerate (zero-area) triangles (first: face {f} = {F[f].tolist()})"
+        )
+    used = np.zeros(n, bool)
+    used[F.ravel()] = True
+    if not used.all():
+        i = int(np.flatnonzero(~used)[0])
+        raise MeshError(f"{int((~used).sum())} vertices are not used by any triangle (first: vertex {i})")
+
+    topo = MeshTopology(V, F)
+    # edges with more than two faces, or used twice in the same direction
+    he = topo.halfedges
+    key = he[:, 0] * n + he[:, 1]
+    uk, cnt = np.unique(key, return_counts=True)
+    ecount = np.bincount(topo.halfedge_edge, minlength=len(topo.edges))
+    if (ecount > 2).any():
+        e = int(np.flatnonzero(ecount > 2)[0])
+        raise MeshError(
+            f"{int((ecount > 2).sum())} non-manifold edges are shared by more than two triangles "
+            f"(first: edge {topo.edges[e].tolist()} in {int(ecount[e])} triangles)"
+        )
+    if (cnt > 1).any():
+        k = int(uk[np.flatnonzero(cnt > 1)[0]])
+        raise MeshError(
+            f"triangles are not consistently oriented: edge {[k // n, k % n]} is used twice in the "
+            "same direction (fix the winding, e.g. trimesh.repair.fix_winding)"
+        )
+    nonman = topo.nonmanifold_vertices()
+    if len(nonman):
+        raise MeshError(
+            f"{len(nonman)} non-manifold vertices join separate fans of triangles (first: vertex {int(nonman[0])})"
+        )
+    ncomp, labels = connected_components(topo.adjacency, directed=False)
+    if ncomp > 1:
+        sizes = np.bincount(labels)
+        raise MeshError(
+            f"mesh has {ncomp} connected components (vertex counts {sorted(sizes.tolist(), reverse=True)[:6]}); "
+            "a face must be one connected piece"
+        )
+    nloops = len(topo.loops)
+    chi = n - len(topo.edges) + len(F)
+    genus2 = 2 - nloops - chi
+    if genus2 != 0:
+        raise MeshError(
+            f"face is not a sphere with holes: Euler characteristic {chi} with {nloops} boundary loops "
+            f"means {genus2 // 2} handle(s)"
+        )
+    if nloops < min_loops or (max_loops is not None and nloops > max_loops):
+        want = f"exactly {min_loops}" if max_loops == min_loops else f"at least {min_loops}"
+        sizes = [len(lp) for lp in topo.loops]
+        raise MeshError(
+            f"face is not an annulus: found {nloops} boundary loops (sizes {sizes}), need {want}"
+            + ("; faces with holes need solve_seam(..., holes=True)" if nloops > 2 else "")
+        )
+    return V, F, topo
+
+
+def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
+    """Ordered boundary loops of a manifold, consistently oriented triangulation.
+
+    Parameters
+    ----------
+    faces : (m, 3) int
+
+    Returns
+    -------
+    list of (k,) int64 arrays, each a closed vertex cycle following the triangles'
+    orientation, sorted by their smallest vertex index.
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    he = np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2)
+    n = int(F.max()) + 1
+    fwd = he[:, 0] * n + he[:, 1]
+    rev = he[:, 1] * n + he[:, 0]
+    bnd = he[~np.isin(fwd, rev)]
+    if len(bnd) == 0:
+        return []
+    nxt = {}
+    for a, b in bnd.tolist():
+        if a in nxt:
+            raise MeshError(f"non-manifold boundary at vertex {a}")
+        nxt[a] = b
+    seen: set[int] = set()
+    loops = []
+    for a0 in sorted(nxt):
+        if a0 in seen:
+            continue
+        cyc = [a0]
+        seen.add(a0)
+        a = nxt[a0]
+        while a != a0:
+            if a in seen or a not in nxt:
+                raise MeshError(f"boundary is not a set of simple loops near vertex {a}")
+            cyc.append(a)
+            seen.add(a)
+            a = nxt[a]
+        loops.append(np.asarray(cyc, dtype=np.int64))
+    return loops
+
+
+@dataclass
+class MeshTopology:
+    """Derived connectivity of a triangulation, computed lazily and cached.
+
+    Attributes (all cached properties)
+    ----------------------------------
+    edges : (E, 2) int64, unique undirected edges with ``edges[:, 0] < edges[:, 1]``
+    halfedges : (3m, 2) int64, ``F[f, k] -> F[f, (k+1) % 3]`` in face order
+    halfedge_edge : (3m,) int64, undirected edge of each halfedge
+    face_edges : (m, 3) int64, edge of side k (from corner k to k+1) of each face
+    edge_faces : (E, 2) int64, the faces on each edge (-1 where there is none)
+    adjacency : (n, n) CSR matrix of vertex neighbours (symmetric, data = 1)
+    loops : list of (k,) int64 ordered boundary cycles
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.V)
+
+    @cached_property
+    def halfedges(self) -> np.ndarray:
+        F = self.F
+        return np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2)
+
+    @cached_property
+    def _edge_index(self) -> tuple[np.ndarray, np.ndarray]:
+        he = self.halfedges
+        lo = np.minimum(he[:, 0], he[:, 1])
+        hi = np.maximum(he[:, 0], he[:, 1])
+        key = lo * self.n_vertices + hi
+        uk, inv = np.unique(key, return_inverse=True)
+        edges = np.stack([uk // self.n_vertices, uk % self.n_vertices], axis=1)
+        return edges, inv.ravel()
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        return self._edge_index[0]
+
+    @cached_property
+    def halfedge_edge(self) -> np.ndarray:
+        return self._edge_index[1]
+
+    @cached_property
+    def face_edges(self) -> np.ndarray:
+        return self.halfedge_edge.reshape(-1, 3)
+
+    @cached_property
+    def edge_faces(self) -> np.ndarray:
+        E = len(self.edges)
+        out = np.full((E, 2), -1, dtype=np.int64)
+        he_face = np.repeat(np.arange(len(self.F)), 3)
+        e = self.halfedge_edge
+        order = np.argsort(e, kind="stable")
+        es, fs = e[order], he_face[order]
+        first = np.ones(len(es), bool)
+        first[1:] = es[1:] != es[:-1]
+        out[es[first], 0] = fs[first]
+        out[es[~first], 1] = fs[~first]
+        return out
+
+    @cached_property
+    def boundary_edge_mask(self) -> np.ndarray:
+        return self.edge_faces[:, 1] < 0
+
+    @cached_property
+    def adjacency(self) -> sp.csr_matrix:
+        n = self.n_vertices
+        e = self.edges
+        A = sp.coo_matrix(
+            (np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)
+        ).tocsr()
+        A.sort_indices()
+        return A
+
+    @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        e = self.edges
+        return np.linalg.norm(self.V[e[:, 1]] - self.V[e[:, 0]], axis=1)
+
+    @cached_property
+    def mean_edge_length(self) -> float:
+        return float(self.edge_lengths.mean())
+
+    @cached_property
+    def face_normals_unnormalized(self) -> np.ndarray:
+        V, F = self.V, self.F
+        return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        return 0.5 * np.linalg.norm(self.face_normals_unnormalized, axis=1)
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        N = self.face_normals_unnormalized
+        return N / np.linalg.norm(N, axis=1, keepdims=True)
+
+    @cached_property
+    def vertex_normals(self) -> np.ndarray:
+        """(n, 3) unit normals, weighted by the triangles' corner angles."""
+        V, F = self.V, self.F
+        fn = self.face_normals
+        out = np.zeros_like(V)
+        for k in range(3):
+            a = V[F[:, (k + 1) % 3]] - V[F[:, k]]
+            b = V[F[:, (k + 2) % 3]] - V[F[:, k]]
+            cosang = (a * b).sum(1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+            ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+            for d in range(3):
+                out[:, d] += np.bincount(F[:, k], weights=ang * fn[:, d], minlength=len(V))
+        return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+    @cached_property
+    def loops(self) -> list[np.ndarray]:
+        return boundary_loops(self.F)
+
+    @cached_property
+    def boundary_vertex_mask(self) -> np.ndarray:
+        m = np.zeros(self.n_vertices, bool)
+        for lp in self.loops:
+            m[lp] = True
+        return m
+
+    @cached_property
+    def degree(self) -> np.ndarray:
+        return np.diff(self.adjacency.indptr)
+
+    def nonmanifold_vertices(self) -> np.ndarray:
+        """Vertices whose incident triangles form more than one fan."""
+        F = self.F
+        m = len(F)
+        corner_vertex = F.ravel()
+        # pair halfedges a->b with their twins b->a; connect the corners at a and at b across
+        he = self.halfedges
+        n = self.n_vertices
+        key = he[:, 0] * n + he[:, 1]
+        rkey = he[:, 1] * n + he[:, 0]
+        order = np.argsort(key)
+        pos = np.searchsorted(key[order], rkey)
+        pos = np.minimum(pos, len(key) - 1)
+        has = key[order][pos] == rkey
+        h = np.flatnonzero(has)
+        t = order[pos[has]]
+        f_h, k_h = h // 3, h % 3
+        f_t, k_t = t // 3, t % 3
+        # corner at he start of h (vertex a) <-> corner at he end of twin t (vertex a)
+        c1 = np.r_[f_h * 3 + k_h, f_h * 3 + (k_h + 1) % 3]
+        c2 = np.r_[f_t * 3 + (k_t + 1) % 3, f_t * 3 + k_t]
+        G = sp.coo_matrix((np.ones(len(c1)), (c1, c2)), shape=(3 * m, 3 * m))
+        _, lab = connected_components(G, directed=False)
+        pairs = np.unique(np.stack([corner_vertex, lab], axis=1), axis=0)
+        fans = np.bincount(pairs[:, 0], minlength=n)
+        return np.flatnonzero(fans > 1)

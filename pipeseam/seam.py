@@ -1,0 +1,205 @@
+"""``solve_seam``: the whole method on one triangulated pipe face.
+
+curvature -> cross-field -> smoothing (or boundary initialisation) -> axis field -> seam.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeseam.axis_field import AxisField, axis_field
+from pipeseam.cross_field import CrossField, FrameField
+from pipeseam.curvature import Curvature, principal_curvature
+from pipeseam.errors import MeshError
+from pipeseam.mesh_topology import MeshTopology, validate_mesh
+from pipeseam.seam_paths import default_start, edge_only_seam, plain_dijkstra_seam
+from pipeseam.smoothing import boundary_aligned_field, polish_cross_field, smooth_cross_field
+
+__all__ = ["Seam", "FieldResult", "solve_seam", "estimate_axis_field"]
+
+log = logging.getLogger("pipeseam")
+
+METHODS = ("continuous", "edge", "edge-paper", "dijkstra")
+INITS = ("auto", "curvature", "boundary")
+
+
+@dataclass
+class FieldResult:
+    """The axis field of a face with how it was obtained.
+
+    Attributes
+    ----------
+    axis : AxisField or None (None when no singularity-free cross-field was found)
+    init : "curvature" or "boundary"
+    singularities : singular triangle counts before each smoothing sweep and after the last
+    curvature : Curvature
+    """
+
+    axis: AxisField | None
+    init: str
+    singularities: list[int]
+    curvature: Curvature
+    umbilical: bool
+
+
+@dataclass
+class Seam:
+    """A solved seam.
+
+    Attributes
+    ----------
+    polylines : list of (k, 3) float arrays, each running from one loop to the other
+    axis : (n, 3) float unit axis direction per input vertex, or None (contingency)
+    method : the method actually used: "continuous", "edge", "edge-paper" or "dijkstra"
+    mesh : (vertices, faces) of the triangulation the seam lies on (the adjusted one for
+        the continuous method, else the input)
+    path : list of (k,) int, vertex indices into ``mesh`` along each polyline
+    start : int, the start vertex (input index)
+    loops : list of (k,) int, the input's boundary loops; ``loops[0]`` holds ``start``
+    init : how the cross-field was initialised ("curvature" or "boundary")
+    singularities : singular triangles before each smoothing sweep and after the last
+    warnings : messages (also logged), e.g. that the contingency was used
+    """
+
+    polylines: list[np.ndarray]
+    axis: np.ndarray | None
+    method: str
+    mesh: tuple[np.ndarray, np.ndarray]
+    path: list[np.ndarray]
+    start: int
+    loops: list[np.ndarray]
+    init: str = "curvature"
+    singularities: list[int] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def estimate_axis_field(
+    topo: MeshTopology,
+    loops: list[np.ndarray],
+    init: str = "auto",
+    *,
+    max_sweeps: int = 5,
+    polish: int = 5,
+    umbilic_threshold: float = 0.2,
+) -> FieldResult:
+    """Axis field of a 2-loop face (paper 4-6): curvature, cross-field, smoothing, splitting.
+
+    Parameters
+    ----------
+    init : "auto" | "curvature" | "boundary"
+        "auto" uses the boundary-aligned initialisation (Alg. 2) on umbilical faces, where
+        the median curvature anisotropy ``|k1 - k2| / (|k1| + |k2|)`` is below
+        ``umbilic_threshold``, and also when the curvature field cannot be made singularity-free.
+    max_sweeps : int, smoothing sweeps allowed to remove singularities (paper: 5)
+    polish : int, extra data-weighted smoothing iterations that average out estimation noise
+    """
+    if init not in INITS:
+        raise ValueError(f"init must be one of {INITS}, got {init!r}")
+    curv = principal_curvature(topo.V, topo.F, topo)
+    frames = FrameField.build(topo, curv.normals)
+    aniso = curv.anisotropy
+    umbilical = bool(np.median(aniso) < umbilic_threshold)
+    order = ["boundary"] if init == "boundary" else ["curvature"]
+    if init == "auto":
+        order = ["boundary", "curvature"] if umbilical else ["curvature", "boundary"]
+    hist: list[int] = []
+    for how in order:
+        if how == "curvature":
+            cf = CrossField(frames, frames.angle_of(curv.d1))
+            data, weight = cf.phi, aniso * topo.degree
+        else:
+            cf = boundary_aligned_field(frames, loops)
+            data, weight = cf.phi, np.zeros(topo.n_vertices)
+        res = smooth_cross_field(cf, max_sweeps)
+        hist = res.singularities
+        if not res.singularity_free:
+            continue
+        field_ = res.field
+        if polish:
+            pol = polish_cross_field(field_, data, weight, iterations=polish)
+            if pol.count_singularities() == 0:
+                field_ = pol
+        af = axis_field(field_, loops)
+        if af.consistent:
+            return FieldResult(af, how, hist, curv, umbilical)
+    return FieldResult(None, order[-1], hist, curv, umbilical)
+
+
+def solve_seam(
+    vertices,
+    faces,
+    method: str = "edge",
+    start: int | None = None,
+    *,
+    init: str = "auto",
+    weight: float | None = None,
+) -> Seam:
+    """Solve an axially aligned seam on a triangulated 2-loop pipe face.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int, any integer dtype, consistently oriented
+    method : "edge" | "edge-paper" | "dijkstra"
+        "edge": edge-only seam (paper 7.1, Eqs. 11-12); "edge-paper" is the same, kept
+        exactly as the paper states it; "dijkstra": plain shortest path (7.3).
+    start : int, optional
+        Start vertex, on one of the two loops; default: the vertex with the most edges on
+        the loop holding the lowest vertex index (the paper's preference).
+    init : "auto" | "curvature" | "boundary", cross-field initialisation
+    weight : float, optional, ``r`` of Eq. 11 in model units (default 4 mean edge lengths)
+
+    Returns
+    -------
+    Seam
+
+    Raises
+    ------
+    MeshError
+        The mesh is not a valid annulus (see :func:`validate_mesh`), or ``start`` is not a
+        boundary vertex.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    V, F, topo = validate_mesh(vertices, faces)
+    loops = list(topo.loops)
+    if start is None:
+        start = default_start(topo, loops[0])
+    else:
+        start = int(start)
+        where = [k for k, lp in enumerate(loops) if np.any(lp == start)]
+        if not where:
+            raise MeshError(f"start vertex {start} is not on a boundary loop of the face")
+        if where[0] == 1:
+            loops = loops[::-1]
+    warnings: list[str] = []
+    fr = estimate_axis_field(topo, loops, init) if method != "dijkstra" else None
+    axis = fr.axis.axis if fr is not None and fr.axis is not None else None
+    used = method
+    if method != "dijkstra" and axis is None:
+        msg = (
+            "no singularity-free cross-field could be found "
+            f"(singular triangles per sweep: {fr.singularities}); used the plain Dijkstra contingency"
+        )
+        log.warning(msg)
+        warnings.append(msg)
+        used = "dijkstra"
+    if used == "dijkstra":
+        path = plain_dijkstra_seam(topo, start, loops[1])
+    else:
+        path = edge_only_seam(topo, axis, start, loops[1], weight)
+    return Seam(
+        polylines=[V[path]],
+        axis=axis,
+        method=used,
+        mesh=(V, F),
+        path=[path],
+        start=start,
+        loops=loops,
+        init=fr.init if fr is not None else "none",
+        singularities=fr.singularities if fr is not None else [],
+        warnings=warnings,
+    )

@@ -1,0 +1,41 @@
+"""Real B-rep test models (CadQuery) with known pipe axes, for tests and the demo."""
+
+from __future__ import annotations
+
+from .pipes import (
+    EXTRA_FIXTURES,
+    FIXTURES,
+    Fixture,
+    all_fixtures,
+    demo_assembly,
+    frenet_helix_sweep,
+    fused_bend,
+    hollow_pipe,
+    line_arc_line_sweep,
+    lofted_tube,
+    pipe_on_plate_fillet,
+    rmf_sweep_circle_3d_spline,
+    rmf_sweep_circle_planar_spline,
+    rmf_sweep_ellipse,
+    sphere_zone,
+    tube_with_radial_hole,
+)
+
+__all__ = [
+    "EXTRA_FIXTURES",
+    "FIXTURES",
+    "Fixture",
+    "all_fixtures",
+    "demo_assembly",
+    "frenet_helix_sweep",
+    "fused_bend",
+    "hollow_pipe",
+    "line_arc_line_sweep",
+    "lofted_tube",
+    "pipe_on_plate_fillet",
+    "rmf_sweep_circle_3d_spline",
+    "rmf_sweep_circle_planar_spline",
+    "rmf_sweep_ellipse",
+    "sphere_zone",
+    "tube_with_radial_hole",
+]

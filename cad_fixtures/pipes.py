@@ -1,0 +1,349 @@
+"""Generators of real B-rep pipe models built with CadQuery.
+
+Each generator returns a :class:`Fixture` with the OCP shape and the known
+axis path of its pipes, so tests can measure seams against the true geometry.
+All models are in millimetres-like units of order 10-100 and build in well
+under two seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "Fixture",
+    "FIXTURES",
+    "EXTRA_FIXTURES",
+    "all_fixtures",
+    "rmf_sweep_circle_planar_spline",
+    "rmf_sweep_circle_3d_spline",
+    "rmf_sweep_ellipse",
+    "frenet_helix_sweep",
+    "line_arc_line_sweep",
+    "fused_bend",
+    "pipe_on_plate_fillet",
+    "tube_with_radial_hole",
+    "hollow_pipe",
+    "demo_assembly",
+    "lofted_tube",
+    "sphere_zone",
+]
+
+
+@dataclass
+class Fixture:
+    """A B-rep test model with its known pipe axes.
+
+    Attributes
+    ----------
+    name : str
+        The generator's name.
+    shape : TopoDS_Shape
+        The model (OCP shape).
+    axis_path : np.ndarray or list[np.ndarray]
+        ``(k, 3)`` points of the known axis polyline, or a list of them when
+        the model has several pipes.
+    radius : float
+        Pipe radius (for an ellipse the semi-major axis; see ``notes``).
+    notes : str
+        What the model contains and what is special about it.
+    expected_pipes : int
+        Number of faces that should be recognised as pipes.
+    expected_planar : int
+        Number of planar faces (never pipes).
+    meta : dict
+        Extra parameters (bend radius, semi-axes, ...).
+    """
+
+    name: str
+    shape: object
+    axis_path: np.ndarray | list[np.ndarray]
+    radius: float
+    notes: str
+    expected_pipes: int = 0
+    expected_planar: int = 0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def axis_paths(self) -> list[np.ndarray]:
+        """``axis_path`` as a list of ``(k, 3)`` polylines."""
+        return self.axis_path if isinstance(self.axis_path, list) else [self.axis_path]
+
+
+def _cq():
+    import cadquery as cq
+
+    return cq
+
+
+def _sample(edges, n_per_edge: int = 64) -> np.ndarray:
+    """``(k, 3)`` points along a sequence of CadQuery edges (by arc length)."""
+    pts = []
+    for i, e in enumerate(edges):
+        ts = np.linspace(0.0, 1.0, n_per_edge)
+        if i > 0:
+            ts = ts[1:]
+        pts.extend(e.positions(ts))
+    return np.array([[p.x, p.y, p.z] for p in pts])
+
+
+def _sweep(profile, path, *, frenet: bool = False, inner=None):
+    cq = _cq()
+    return cq.Solid.sweep(profile, inner or [], path, makeSolid=True, isFrenet=frenet)
+
+
+def _circle_at_start(path, radius: float):
+    cq = _cq()
+    p0, t0 = path.startPoint(), path.tangentAt(0.0)
+    return cq.Wire.makeCircle(radius, p0, t0)
+
+
+def _spline_sweep(name: str, points, radius: float, notes: str) -> Fixture:
+    cq = _cq()
+    edge = cq.Edge.makeSpline([cq.Vector(*p) for p in points])
+    path = cq.Wire.assembleEdges([edge])
+    solid = _sweep(_circle_at_start(path, radius), path)
+    return Fixture(name, solid.wrapped, _sample([edge], 200), radius, notes,
+                   expected_pipes=1, expected_planar=2)
+
+
+def rmf_sweep_circle_planar_spline() -> Fixture:
+    """A circle swept along a planar (XZ) spline, corrected-Frenet (rotation-minimising) frame."""
+    pts = [(0, 0, 0), (10, 0, 15), (30, 0, 20), (45, 0, 35), (50, 0, 55)]
+    return _spline_sweep("rmf_sweep_circle_planar_spline", pts, 3.0,
+                         "one B-spline pipe face and two planar end caps; planar axis")
+
+
+def rmf_sweep_circle_3d_spline() -> Fixture:
+    """A circle swept along a non-planar spline, corrected-Frenet frame."""
+    pts = [(0, 0, 0), (15, 5, 10), (25, 20, 15), (30, 35, 30), (20, 45, 45)]
+    return _spline_sweep("rmf_sweep_circle_3d_spline", pts, 3.0,
+                         "one B-spline pipe face and two planar end caps; 3-D axis (torsion)")
+
+
+def rmf_sweep_ellipse() -> Fixture:
+    """An ellipse (semi-axes 4 and 2) swept along a planar spline, corrected-Frenet frame."""
+    cq = _cq()
+    pts = [(0, 0, 0), (0, 15, 10), (0, 30, 12), (0, 45, 25)]
+    edge = cq.Edge.makeSpline([cq.Vector(*p) for p in pts])
+    path = cq.Wire.assembleEdges([edge])
+    t0 = path.tangentAt(0.0)
+    xdir = t0.cross(cq.Vector(1, 0, 0)).normalized()
+    ell = cq.Wire.makeEllipse(4.0, 2.0, path.startPoint(), t0, xdir)
+    solid = _sweep(ell, path)
+    return Fixture("rmf_sweep_ellipse", solid.wrapped, _sample([edge], 200), 4.0,
+                   "elliptic cross-section, semi-axes 4 and 2 (radius = semi-major)",
+                   expected_pipes=1, expected_planar=2, meta={"semi_axes": (4.0, 2.0)})
+
+
+def frenet_helix_sweep() -> Fixture:
+    """A circle swept along two turns of a helix with ``isFrenet=True``.
+
+    Its native seam spirals by about 110 degrees relative to a
+    rotation-minimising frame of the helix (OCCT_NOTES.md).
+    """
+    cq = _cq()
+    helix_r, pitch, height, radius = 15.0, 20.0, 40.0, 2.5
+    path = cq.Wire.makeHelix(pitch, height, helix_r)
+    solid = _sweep(_circle_at_start(path, radius), path, frenet=True)
+    t = np.linspace(0.0, 2 * math.pi * height / pitch, 400)
+    axis = np.c_[helix_r * np.cos(t), helix_r * np.sin(t), pitch * t / (2 * math.pi)]
+    return Fixture("frenet_helix_sweep", solid.wrapped, axis, radius,
+                   "Frenet sweep along a helix (radius 15, pitch 20, 2 turns); the native "
+                   "seam spirals ~110 degrees", expected_pipes=1, expected_planar=2,
+                   meta={"helix_radius": helix_r, "pitch": pitch, "height": height})
+
+
+def _line_arc_line_edges(l1: float, bend: float, l2: float):
+    cq = _cq()
+    e1 = cq.Edge.makeLine(cq.Vector(0, 0, 0), cq.Vector(0, 0, l1))
+    e2 = cq.Edge.makeTangentArc(cq.Vector(0, 0, l1), cq.Vector(0, 0, 1),
+                                cq.Vector(bend, 0, l1 + bend))
+    e3 = cq.Edge.makeLine(cq.Vector(bend, 0, l1 + bend), cq.Vector(bend + l2, 0, l1 + bend))
+    return [e1, e2, e3]
+
+
+def line_arc_line_sweep() -> Fixture:
+    """One sweep of a circle along line (20) - quarter arc (R 10) - line (25).
+
+    Three connected pipe faces (straight, elbow, straight) sharing two loops.
+    """
+    cq = _cq()
+    edges = _line_arc_line_edges(20.0, 10.0, 25.0)
+    path = cq.Wire.assembleEdges(edges)
+    solid = _sweep(_circle_at_start(path, 3.0), path)
+    return Fixture("line_arc_line_sweep", solid.wrapped, _sample(edges, 80), 3.0,
+                   "3 connected pipe faces from one sweep, 2 planar caps",
+                   expected_pipes=3, expected_planar=2, meta={"bend_radius": 10.0})
+
+
+def fused_bend() -> Fixture:
+    """Cylinder + 90-degree torus section + cylinder, built separately and fused.
+
+    Each primitive is rotated about its own axis first so that the native
+    seams sit at unrelated angles (37, 71 and 200 degrees).
+    """
+    cq = _cq()
+    r, bend, l1, l2 = 3.0, 12.0, 20.0, 25.0
+    c1 = cq.Solid.makeCylinder(r, l1, cq.Vector(0, 0, -l1), cq.Vector(0, 0, 1))
+    c1 = c1.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), 37.0)
+    prof = cq.Wire.makeCircle(r, cq.Vector(0, 0, 0), cq.Vector(0, 0, 1))
+    prof = prof.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), 71.0)
+    elbow = cq.Solid.revolve(prof, [], 90.0, cq.Vector(bend, 0, 0), cq.Vector(bend, 1, 0))
+    c2 = cq.Solid.makeCylinder(r, l2, cq.Vector(bend, 0, bend), cq.Vector(1, 0, 0))
+    c2 = c2.rotate(cq.Vector(bend, 0, bend), cq.Vector(bend + 1, 0, bend), 200.0)
+    fused = c1.fuse(elbow).fuse(c2).clean()
+    t = np.linspace(0, math.pi / 2, 60)
+    arc = np.c_[bend - bend * np.cos(t), np.zeros_like(t), bend * np.sin(t)]
+    axis = np.vstack([
+        np.c_[np.zeros(30), np.zeros(30), np.linspace(-l1, 0, 30)][:-1],
+        arc,
+        np.c_[np.linspace(bend, bend + l2, 30), np.zeros(30), np.full(30, bend)][1:],
+    ])
+    return Fixture("fused_bend", fused.wrapped, axis, r,
+                   "3 separately built primitives fused; native seams at unrelated angles",
+                   expected_pipes=3, expected_planar=2, meta={"bend_radius": bend})
+
+
+def pipe_on_plate_fillet() -> Fixture:
+    """A cylinder (r 5, h 20) standing on a 40 x 40 x 4 plate, joined by a fillet (r 2)."""
+    cq = _cq()
+    wp = (cq.Workplane("XY").box(40, 40, 4).faces(">Z").workplane()
+          .circle(5.0).extrude(20.0))
+    wp = wp.edges(cq.selectors.BoxSelector((-6, -6, 1.5), (6, 6, 2.5))).fillet(2.0)
+    axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(2.0, 22.0, 20)]
+    return Fixture("pipe_on_plate_fillet", wp.val().wrapped, axis, 5.0,
+                   "cylinder + toroidal fillet ring (both pipes) on a box plate "
+                   "(6 planar faces, the top one an annulus) and a planar top cap",
+                   expected_pipes=2, expected_planar=7, meta={"fillet_radius": 2.0})
+
+
+def tube_with_radial_hole() -> Fixture:
+    """A tube (r 5 / 4, length 30 along z) with a radial hole (r 1.5) through one wall."""
+    cq = _cq()
+    tube = cq.Workplane("XY").circle(5.0).circle(4.0).extrude(30.0)
+    drill = cq.Solid.makeCylinder(1.5, 10.0, cq.Vector(0, 0, 15.0), cq.Vector(1, 0, 0))
+    shape = tube.val().cut(drill)
+    axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 30, 20)]
+    return Fixture("tube_with_radial_hole", shape.wrapped, axis, 5.0,
+                   "outer cylinder with 3 loops (2 ends + hole), inner cylinder, the hole's "
+                   "bore (a short pipe), 2 annular end faces",
+                   expected_pipes=3, expected_planar=2, meta={"inner_radius": 4.0})
+
+
+def hollow_pipe() -> Fixture:
+    """A straight hollow pipe: outer r 5, inner r 4, length 30 along z."""
+    cq = _cq()
+    wp = cq.Workplane("XY").circle(5.0).circle(4.0).extrude(30.0)
+    axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 30, 20)]
+    return Fixture("hollow_pipe", wp.val().wrapped, axis, 5.0,
+                   "outer and inner cylinder faces, 2 planar annular ends",
+                   expected_pipes=2, expected_planar=2, meta={"inner_radius": 4.0})
+
+
+def demo_assembly() -> Fixture:
+    """A small piping assembly (a compound of two solids).
+
+    1. A flange plate (40 x 40 x 4, four bolt holes) with a pipe (r 3) fused
+       on it, running up, through an elbow, across, through a second elbow
+       and down (one sweep: 5 connected pipe faces); the bolt-hole bores are
+       short cylindrical pipe faces too.
+    2. A separate hollow pipe (r 3 / 2.4) with one elbow (an annulus swept
+       along line-arc-line: 3 outer + 3 inner pipe faces, 2 annular caps).
+    """
+    cq = _cq()
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    r, bend = 3.0, 8.0
+    pts = [cq.Vector(0, 0, 2), cq.Vector(0, 0, 20), cq.Vector(bend, 0, 20 + bend),
+           cq.Vector(40 - bend, 0, 20 + bend), cq.Vector(40, 0, 20), cq.Vector(40, 0, 5)]
+    edges = [
+        cq.Edge.makeLine(pts[0], pts[1]),
+        cq.Edge.makeTangentArc(pts[1], cq.Vector(0, 0, 1), pts[2]),
+        cq.Edge.makeLine(pts[2], pts[3]),
+        cq.Edge.makeTangentArc(pts[3], cq.Vector(1, 0, 0), pts[4]),
+        cq.Edge.makeLine(pts[4], pts[5]),
+    ]
+    path = cq.Wire.assembleEdges(edges)
+    pipe1 = _sweep(_circle_at_start(path, r), path)
+    plate = (cq.Workplane("XY").box(40, 40, 4).faces(">Z").workplane()
+             .rect(28, 28, forConstruction=True).vertices().hole(4.0)).val()
+    part1 = plate.fuse(pipe1).clean()
+
+    off = cq.Vector(0, 30, 0)
+    edges2 = [e.translate(off) for e in _line_arc_line_edges(15.0, 10.0, 20.0)]
+    path2 = cq.Wire.assembleEdges(edges2)
+    outer = _circle_at_start(path2, r)
+    inner = _circle_at_start(path2, 0.8 * r)
+    part2 = _sweep(outer, path2, inner=[inner])
+
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    builder.Add(comp, part1.wrapped)
+    builder.Add(comp, part2.wrapped)
+    return Fixture("demo_assembly", comp, [_sample(edges, 40), _sample(edges2, 40)], r,
+                   "flange plate with a 5-face pipe (2 elbows) fused on it, plus a separate "
+                   "hollow elbow pipe",
+                   expected_pipes=4 + 5 + 6, expected_planar=6 + 1 + 2,
+                   meta={"bend_radius": bend})
+
+
+def lofted_tube() -> Fixture:
+    """A B-spline tube lofted through four circles of varying radius along a bent axis."""
+    cq = _cq()
+    centres = [(0, 0, 0), (2, 0, 10), (6, 0, 20), (12, 0, 28)]
+    radii = [3.0, 3.5, 3.0, 2.5]
+    normals = [(0, 0, 1), (0.15, 0, 1), (0.45, 0, 1), (0.8, 0, 0.6)]
+    # circles in planes with a common x direction, so the loft gives one periodic face
+    wires = [cq.Workplane(cq.Plane(origin=c, xDir=(0, 1, 0), normal=n)).circle(rr).val()
+             for c, rr, n in zip(centres, radii, normals, strict=True)]
+    solid = cq.Solid.makeLoft(wires)
+    edge = cq.Edge.makeSpline([cq.Vector(*c) for c in centres])
+    return Fixture("lofted_tube", solid.wrapped, _sample([edge], 100), 3.0,
+                   "lofted B-spline tube (radius 2.5-3.5), two planar caps",
+                   expected_pipes=1, expected_planar=2)
+
+
+def sphere_zone() -> Fixture:
+    """A sphere (r 10) cut by two parallel planes: a spherical zone between two loops."""
+    cq = _cq()
+    ball = cq.Workplane("XY").sphere(10.0)
+    slab = cq.Workplane("XY").box(30, 30, 12)
+    shape = ball.intersect(slab).val()
+    axis = np.c_[np.zeros(10), np.zeros(10), np.linspace(-6, 6, 10)]
+    return Fixture("sphere_zone", shape.wrapped, axis, 10.0,
+                   "umbilical pipe face (sphere zone, 2 loops) and two planar discs",
+                   expected_pipes=1, expected_planar=2)
+
+
+FIXTURES: dict[str, Callable[[], Fixture]] = {
+    f.__name__: f
+    for f in (
+        rmf_sweep_circle_planar_spline,
+        rmf_sweep_circle_3d_spline,
+        rmf_sweep_ellipse,
+        frenet_helix_sweep,
+        line_arc_line_sweep,
+        fused_bend,
+        pipe_on_plate_fillet,
+        tube_with_radial_hole,
+        hollow_pipe,
+        demo_assembly,
+    )
+}
+
+EXTRA_FIXTURES: dict[str, Callable[[], Fixture]] = {
+    f.__name__: f for f in (lofted_tube, sphere_zone)
+}
+
+
+def all_fixtures(extra: bool = True) -> list[Fixture]:
+    """Build every fixture (and the extra ones), in registry order."""
+    gens = list(FIXTURES.values()) + (list(EXTRA_FIXTURES.values()) if extra else [])
+    return [g() for g in gens]

@@ -1,0 +1,28 @@
+"""OCCT (OCP) adapter: reading, tessellating and classifying B-rep faces.
+
+This subpackage is the only part of pipeseam that imports OCP; importing it
+without OCP installed raises :class:`pipeseam.errors.MissingDependencyError`.
+"""
+
+from __future__ import annotations
+
+from .classify import FaceRole, classify_face, classify_faces
+from .errors import BRepError
+from .io import faces_of, from_topods, read_shape, to_topods, write_shape
+from .tessellate import FaceMesh, LoopInfo, model_size, tessellate
+
+__all__ = [
+    "BRepError",
+    "FaceMesh",
+    "FaceRole",
+    "LoopInfo",
+    "classify_face",
+    "classify_faces",
+    "faces_of",
+    "from_topods",
+    "model_size",
+    "read_shape",
+    "tessellate",
+    "to_topods",
+    "write_shape",
+]

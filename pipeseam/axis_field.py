@@ -46,6 +46,8 @@ class AxisField:
 def edge_ids(topo: MeshTopology, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Indices into ``topo.edges`` of the undirected edges (a, b) (arrays of equal length)."""
     n = topo.n_vertices
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
     key = np.minimum(a, b) * n + np.maximum(a, b)
     ek = topo.edges[:, 0] * n + topo.edges[:, 1]
     idx = np.searchsorted(ek, key)
@@ -67,8 +69,8 @@ def relative_matchings(cf: CrossField, root: int = 0) -> tuple[np.ndarray, int]:
     m, _ = cf.matchings()
     order, pred = breadth_first_order(topo.adjacency, root, directed=False, return_predecessors=True)
     n = topo.n_vertices
-    child = order[1:]
-    par = pred[child]
+    child = order[1:].astype(np.int64)
+    par = pred[child].astype(np.int64)
     e = edge_ids(topo, par, child)
     m_dir = np.where(topo.edges[e, 0] == par, m[e], -m[e])
     acc = np.zeros(n, np.int64)

@@ -13,10 +13,12 @@ import numpy as np
 from pipeseam.axis_field import AxisField, axis_field
 from pipeseam.cross_field import CrossField, FrameField
 from pipeseam.curvature import Curvature, principal_curvature
-from pipeseam.errors import MeshError
+from pipeseam.errors import MeshError, SeamError
 from pipeseam.mesh_topology import MeshTopology, validate_mesh
-from pipeseam.seam_paths import default_start, edge_only_seam, plain_dijkstra_seam
+from pipeseam.seam_insertion import insert_polyline
+from pipeseam.seam_paths import default_start, edge_only_seam, guided_edge_seam, plain_dijkstra_seam
 from pipeseam.smoothing import boundary_aligned_field, polish_cross_field, smooth_cross_field
+from pipeseam.streamline import circumferential_function, trace_level_curve, wrap
 
 __all__ = ["Seam", "FieldResult", "solve_seam", "estimate_axis_field"]
 
@@ -131,11 +133,12 @@ def estimate_axis_field(
 def solve_seam(
     vertices,
     faces,
-    method: str = "edge",
+    method: str = "continuous",
     start: int | None = None,
     *,
     init: str = "auto",
     weight: float | None = None,
+    anisotropy: float = 100.0,
 ) -> Seam:
     """Solve an axially aligned seam on a triangulated 2-loop pipe face.
 
@@ -143,14 +146,22 @@ def solve_seam(
     ----------
     vertices : (n, 3) float
     faces : (m, 3) int, any integer dtype, consistently oriented
-    method : "edge" | "edge-paper" | "dijkstra"
-        "edge": edge-only seam (paper 7.1, Eqs. 11-12); "edge-paper" is the same, kept
-        exactly as the paper states it; "dijkstra": plain shortest path (7.3).
+    method : "continuous" | "edge" | "edge-paper" | "dijkstra"
+        "continuous" (default): the axis-field streamline across triangles, taken as a level
+        curve of a globally solved circumferential function, then inserted into the
+        triangulation (``seam.mesh`` is the adjusted mesh); "edge": the mesh-edge path that
+        hugs that same curve (the mesh is unchanged); "edge-paper": the paper's
+        misalignment-biased Dijkstra (7.1, Eqs. 11-12) exactly; "dijkstra": plain shortest
+        path, the contingency (7.3), also used automatically when no singularity-free
+        cross-field is found or the streamline cannot reach the other loop.
     start : int, optional
         Start vertex, on one of the two loops; default: the vertex with the most edges on
         the loop holding the lowest vertex index (the paper's preference).
     init : "auto" | "curvature" | "boundary", cross-field initialisation
-    weight : float, optional, ``r`` of Eq. 11 in model units (default 4 mean edge lengths)
+    weight : float, optional, ``r`` of Eq. 11 in model units (default 4 mean edge lengths),
+        for "edge-paper"
+    anisotropy : float, weight ``K`` of the along-axis derivative in the circumferential
+        function ("continuous" and "edge")
 
     Returns
     -------
@@ -187,15 +198,30 @@ def solve_seam(
         log.warning(msg)
         warnings.append(msg)
         used = "dijkstra"
+    mesh = (V, F)
+    if used in ("continuous", "edge"):
+        try:
+            circ = circumferential_function(topo, axis, loops, start, anisotropy)
+            if used == "continuous":
+                lvl = trace_level_curve(topo, wrap(circ.theta - circ.theta[start]), start, loops[1])
+                V2, F2, path = insert_polyline(topo, lvl.nodes, lvl.t, lvl.faces)
+                mesh = (V2, F2)
+            else:
+                path = guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)
+        except SeamError as exc:
+            msg = f"the {used} seam failed ({exc}); used the plain Dijkstra contingency"
+            log.warning(msg)
+            warnings.append(msg)
+            used = "dijkstra"
     if used == "dijkstra":
         path = plain_dijkstra_seam(topo, start, loops[1])
-    else:
+    elif used == "edge-paper":
         path = edge_only_seam(topo, axis, start, loops[1], weight)
     return Seam(
-        polylines=[V[path]],
+        polylines=[mesh[0][path]],
         axis=axis,
         method=used,
-        mesh=(V, F),
+        mesh=mesh,
         path=[path],
         start=start,
         loops=loops,

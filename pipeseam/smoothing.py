@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse.csgraph import dijkstra
 
 from pipeseam.cross_field import CrossField, FrameField
 
@@ -102,7 +102,7 @@ def boundary_aligned_field(frames: FrameField, loops: list[np.ndarray]) -> Cross
         phi[lp] = np.arctan2((tt * frames.e2[lp]).sum(1), (tt * frames.e1[lp]).sum(1))
         known[lp] = True
     src = np.flatnonzero(known)
-    level = shortest_path(topo.adjacency, unweighted=True, indices=src, min_only=True)
+    level = dijkstra(topo.adjacency, directed=False, unweighted=True, indices=src, min_only=True)
     level = np.where(np.isfinite(level), level, -1).astype(np.int64)
     T = frames.transport_matrix(4).tocsr()
     z = np.where(known, np.exp(4j * phi), 0.0)

@@ -7,7 +7,10 @@ never imported unless the object handed in is one of theirs.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -58,13 +61,45 @@ def _count_faces(shape: TopoDS_Shape) -> int:
     return fmap.Size()
 
 
-def read_shape(path: str | os.PathLike) -> TopoDS_Shape:
+@contextlib.contextmanager
+def _quiet_native_output(enabled: bool = True) -> Iterator[None]:
+    """Send what OCCT prints on the C level (fds 1 and 2) to /dev/null meanwhile."""
+    if not enabled:
+        yield
+        return
+    saved: list[tuple[int, int]] = []
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            for fd in (1, 2):
+                with contextlib.suppress(OSError):
+                    saved.append((fd, os.dup(fd)))
+                    os.dup2(devnull, fd)
+        finally:
+            os.close(devnull)
+    except OSError:  # pragma: no cover - no fds to redirect
+        pass
+    try:
+        yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
     """Read a STEP (``.step``/``.stp``) or BREP (``.brep``/``.brp``) file.
 
     Parameters
     ----------
     path : str or path-like
         The file to read.
+    quiet : bool
+        Silence the messages OCCT's readers print on stdout/stderr (the
+        reason for a failure is in the raised error instead).
 
     Returns
     -------
@@ -95,13 +130,15 @@ def read_shape(path: str | os.PathLike) -> TopoDS_Shape:
     if kind == "step":
         reader = STEPControl_Reader()
         try:
-            status = reader.ReadFile(str(path))
+            with _quiet_native_output(quiet):
+                status = reader.ReadFile(str(path))
         except Exception as exc:  # OCCT exceptions surface as Standard_Failure
             raise BRepError(f"{path}: not a readable STEP file ({exc})") from exc
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: not a readable STEP file (reader status {status.name})")
         try:
-            nroots = reader.TransferRoots()
+            with _quiet_native_output(quiet):
+                nroots = reader.TransferRoots()
         except Exception as exc:
             raise BRepError(f"{path}: the STEP file could not be translated ({exc})") from exc
         if nroots == 0:
@@ -110,7 +147,8 @@ def read_shape(path: str | os.PathLike) -> TopoDS_Shape:
     else:
         shape = TopoDS_Shape()
         try:
-            ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
+            with _quiet_native_output(quiet):
+                ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
         except Exception as exc:
             raise BRepError(f"{path}: not a readable BREP file ({exc})") from exc
         if not ok:

@@ -334,6 +334,15 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
             warnings.append(f"native seam edge {eidx}: the two uses have {len(a)} and "
                             f"{len(b)} nodes; not welded")
             continue
+        gap = np.linalg.norm(pts[a] - pts[b], axis=1).max()
+        tol = 1e-6 * max(1.0, float(np.abs(pts[a]).max()))
+        if gap > tol:  # the two node lists should match index for index
+            if np.linalg.norm(pts[a] - pts[b[::-1]], axis=1).max() <= tol:
+                b = b[::-1]
+            else:
+                warnings.append(f"native seam edge {eidx}: the two uses do not coincide "
+                                f"(gap {gap:.3g}); not welded")
+                continue
         remap[b] = a
         seams.append(eidx)
     for nodes in degenerate:

@@ -1,5 +1,6 @@
-"""Curve helpers for :mod:`pipeseam.analytic`: Bézier curves, helices and
-rotation-minimising frames (RMF) by the double-reflection method.
+"""Curve helpers for :mod:`pipeseam.analytic`: Bézier curves, helices, circular
+arcs, profiles of surfaces of revolution and rotation-minimising frames (RMF)
+by the double-reflection method.
 
 All functions are numpy/scipy only. A swept frame is returned as splines in
 the arc length ``s`` so that sweeps can be evaluated (vectorised) anywhere.
@@ -10,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
@@ -65,6 +67,68 @@ def helix(radius: float, pitch: float, turns: float) -> CurveFn:
         return pos, der
 
     return f
+
+
+def arc_frame(radius: float) -> tuple[Callable, Callable, Callable]:
+    """Planar circular arc about z (unit speed) with its RMF (radial, z).
+
+    Returns ``(axis, e1, e2)``, callables mapping ``s`` (...) to (..., 3).
+    """
+
+    def e1(s: np.ndarray) -> np.ndarray:
+        a = s / radius
+        return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
+
+    def axis(s: np.ndarray) -> np.ndarray:
+        return radius * e1(s)
+
+    def e2(s: np.ndarray) -> np.ndarray:
+        out = np.zeros(np.shape(s) + (3,))
+        out[..., 2] = 1.0
+        return out
+
+    return axis, e1, e2
+
+
+def circle_section(r: float) -> Callable:
+    """Cross-section ``theta -> (r cos theta, r sin theta)``."""
+    return lambda t: (r * np.cos(t), r * np.sin(t))
+
+
+# Profiles of surfaces of revolution about z, each ``s -> (rho, z, rho', z', rho'', z'')``
+# (scalars or arrays shaped like ``s``); the outward normal is ``(z', -rho')`` (normalised).
+Profile = tuple[Any, Any, Any, Any, Any, Any]
+CONE_LENGTH = float(np.hypot(3.0, 0.5))  # generator length of the cone frustum
+
+
+def profile_cylinder(s: np.ndarray) -> Profile:
+    """Cylinder r = 1, s = z."""
+    return 1.0, s, 0.0, 1.0, 0.0, 0.0
+
+
+def profile_cone(s: np.ndarray) -> Profile:
+    """Frustum r = 1 -> 0.5 over height 3, s = generator arc length."""
+    k = 1.0 / CONE_LENGTH
+    return 1.0 - 0.5 * k * s, 3.0 * k * s, -0.5 * k, 3.0 * k, 0.0, 0.0
+
+
+def profile_revolution(s: np.ndarray) -> Profile:
+    """r(z) = 1 + 0.3 sin(1.5 z), s = z."""
+    return (1.0 + 0.3 * np.sin(1.5 * s), s, 0.45 * np.cos(1.5 * s), 1.0,
+            -0.675 * np.sin(1.5 * s), 0.0)
+
+
+def profile_fillet(s: np.ndarray) -> Profile:
+    """Quarter circle of radius 0.3 centred at (1.3, 0.3), from the plate (1.3, 0)
+    to the cylinder (1, 0.3); s = arc length."""
+    f = s / 0.3
+    return (1.3 - 0.3 * np.sin(f), 0.3 - 0.3 * np.cos(f), -np.cos(f), np.sin(f),
+            np.sin(f) / 0.3, np.cos(f) / 0.3)
+
+
+def profile_sphere(s: np.ndarray) -> Profile:
+    """Unit sphere meridian, s = latitude."""
+    return np.cos(s), np.sin(s), -np.sin(s), np.cos(s), -np.cos(s), -np.sin(s)
 
 
 def double_reflection(x: np.ndarray, tan: np.ndarray, r0: np.ndarray) -> np.ndarray:

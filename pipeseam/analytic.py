@@ -17,14 +17,26 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial import Delaunay, cKDTree
 
-from pipeseam._analytic_curves import bezier, helix, rmf_sweep
+from pipeseam._analytic_curves import (
+    CONE_LENGTH,
+    arc_frame,
+    bezier,
+    circle_section,
+    helix,
+    profile_cone,
+    profile_cylinder,
+    profile_fillet,
+    profile_revolution,
+    profile_sphere,
+    rmf_sweep,
+)
 
 __all__ = ["KINDS", "GRIDS", "AnalyticPipe", "make_pipe", "bent_pipe"]
 
@@ -128,31 +140,9 @@ def _sweep(name: str, axis: Callable, e1: Callable, e2: Callable,
     return _Surface(name, s0, s1, point, ref, kappa)
 
 
-def _arc(radius: float) -> tuple[Callable, Callable, Callable]:
-    """Planar circular arc about z (unit speed) with its RMF (radial, z)."""
-
-    def e1(s: np.ndarray) -> np.ndarray:
-        a = s / radius
-        return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
-
-    def axis(s: np.ndarray) -> np.ndarray:
-        return radius * e1(s)
-
-    def e2(s: np.ndarray) -> np.ndarray:
-        out = np.zeros(np.shape(s) + (3,))
-        out[..., 2] = 1.0
-        return out
-
-    return axis, e1, e2
-
-
-def _circle(r: float) -> Callable:
-    return lambda t: (r * np.cos(t), r * np.sin(t))
-
-
 def _rmf_tube(name: str, curve: Callable, r: float) -> _Surface:
     sw = rmf_sweep(curve)
-    return _sweep(name, sw.axis, sw.e1, sw.e2, _circle(r), 0.0, sw.length)
+    return _sweep(name, sw.axis, sw.e1, sw.e2, circle_section(r), 0.0, sw.length)
 
 
 def _canal() -> _Surface:
@@ -168,7 +158,7 @@ def _canal() -> _Surface:
     """
     big_r, length = 4.0, 4.0 * np.deg2rad(100.0)
     w = np.pi / length
-    axis, e1, e2 = _arc(big_r)
+    axis, e1, e2 = arc_frame(big_r)
     gx, gw = np.polynomial.legendre.leggauss(16)
 
     def radius(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -196,54 +186,29 @@ def _canal() -> _Surface:
     return _Surface("canal", 0.0, length, point, ref)
 
 
-def _p_cylinder(s):
-    return 1.0, s, 0.0, 1.0, 0.0, 0.0
-
-
-_CONE_L = float(np.hypot(3.0, 0.5))
-
-
-def _p_cone(s):
-    return 1.0 - 0.5 * s / _CONE_L, 3.0 * s / _CONE_L, -0.5 / _CONE_L, 3.0 / _CONE_L, 0.0, 0.0
-
-
-def _p_revolution(s):
-    return (1.0 + 0.3 * np.sin(1.5 * s), s, 0.45 * np.cos(1.5 * s), 1.0,
-            -0.675 * np.sin(1.5 * s), 0.0)
-
-
-def _p_fillet(s):
-    f = s / 0.3
-    return (1.3 - 0.3 * np.sin(f), 0.3 - 0.3 * np.cos(f), -np.cos(f), np.sin(f),
-            np.sin(f) / 0.3, np.cos(f) / 0.3)
-
-
-def _p_sphere(s):
-    return np.cos(s), np.sin(s), -np.sin(s), np.cos(s), -np.cos(s), -np.sin(s)
-
-
 def _torus_kappa(s: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s, t = _args(s, t)
     return np.ones_like(t), np.cos(t) / (3.0 + np.cos(t))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _surface(kind: str) -> _Surface:
     if kind == "cylinder":
-        return _revolution(kind, _p_cylinder, 0.0, 4.0)
+        return _revolution(kind, profile_cylinder, 0.0, 4.0)
     if kind == "cone":
-        return _revolution(kind, _p_cone, 0.0, _CONE_L)
+        return _revolution(kind, profile_cone, 0.0, CONE_LENGTH)
     if kind == "revolution":
-        return _revolution(kind, _p_revolution, 0.0, 4.0)
+        return _revolution(kind, profile_revolution, 0.0, 4.0)
     if kind == "fillet":
-        return _revolution(kind, _p_fillet, 0.0, 0.15 * np.pi)
+        return _revolution(kind, profile_fillet, 0.0, 0.15 * np.pi)
     if kind == "sphere_zone":
-        return _revolution(kind, _p_sphere, np.deg2rad(-40.0), np.deg2rad(50.0), umbilical=True)
+        lat = np.deg2rad([-40.0, 50.0])
+        return _revolution(kind, profile_sphere, lat[0], lat[1], umbilical=True)
     if kind == "torus":
-        return _sweep(kind, *_arc(3.0), _circle(1.0), 0.0, 1.5 * np.pi, _torus_kappa)
+        return _sweep(kind, *arc_frame(3.0), circle_section(1.0), 0.0, 1.5 * np.pi, _torus_kappa)
     if kind == "elliptic":
         sec = lambda t: (np.cos(t), 0.6 * np.sin(t))  # noqa: E731
-        return _sweep(kind, *_arc(4.0), sec, 0.0, 2.0 * np.pi)
+        return _sweep(kind, *arc_frame(4.0), sec, 0.0, 2.0 * np.pi)
     if kind == "canal":
         return _canal()
     if kind == "rmf_planar":

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -15,7 +15,7 @@ ANALYTIC_KAPPA = {"cylinder", "cone", "torus", "revolution", "fillet", "sphere_z
 CASES = [(k, g) for k in KINDS for g in GRIDS]
 
 
-@lru_cache(maxsize=None)
+@cache
 def pipe(kind: str, grid: str) -> AnalyticPipe:
     return make_pipe(kind, N_AROUND, grid=grid, seed=3)
 
@@ -44,7 +44,8 @@ def dtheta(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def interior_params(p: AnalyticPipe, n: int = 200, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     s0, s1 = p.s_range
-    return rng.uniform(s0 + 0.05 * (s1 - s0), s1 - 0.05 * (s1 - s0), n), rng.uniform(0, 2 * np.pi, n)
+    m = 0.05 * (s1 - s0)
+    return rng.uniform(s0 + m, s1 - m, n), rng.uniform(0, 2 * np.pi, n)
 
 
 @pytest.mark.parametrize("kind,grid", CASES)

@@ -68,15 +68,17 @@ class FrameField:
         """(n, 3) unit tangent vectors of angles ``phi`` (n,)."""
         return np.cos(phi)[:, None] * self.e1 + np.sin(phi)[:, None] * self.e2
 
-    def transport_matrix(self, N: int) -> sp.csr_matrix:
-        """Complex (n, n) matrix ``T`` with ``(T z)_i = sum_j exp(i N rho_ji) z_j``.
+    def transport_matrix(self, N: int, weights: np.ndarray | None = None) -> sp.csr_matrix:
+        """Complex (n, n) matrix ``T`` with ``(T z)_i = sum_j w_ij exp(i N rho_ji) z_j``.
 
         Applied to RoSy vectors ``z = exp(i N phi)``, it sums the neighbours' directions
-        carried into each vertex's frame.
+        carried into each vertex's frame; ``weights`` (E,) default to 1.
         """
         n = self.topo.n_vertices
         i, j = self.topo.edges[:, 0], self.topo.edges[:, 1]
         w = np.exp(1j * N * self.rho)
+        if weights is not None:
+            w = w * weights
         # into i from j: phi_j - rho ; into j from i: phi_i + rho
         T = sp.coo_matrix((np.r_[np.conj(w), w], (np.r_[i, j], np.r_[j, i])), shape=(n, n))
         return T.tocsr()

@@ -317,6 +317,19 @@ class MeshTopology:
         return m
 
     @cached_property
+    def cotan_weights(self) -> np.ndarray:
+        """(E,) cotangent weights ``(cot a + cot b) / 2``, clamped to a small positive value."""
+        V, F = self.V, self.F
+        w = np.zeros(len(self.edges))
+        for k in range(3):
+            # the corner opposite side k (corner k -> k+1) is k+2
+            a = V[F[:, k]] - V[F[:, (k + 2) % 3]]
+            b = V[F[:, (k + 1) % 3]] - V[F[:, (k + 2) % 3]]
+            cot = (a * b).sum(1) / np.maximum(np.linalg.norm(np.cross(a, b), axis=1), 1e-300)
+            w += np.bincount(self.face_edges[:, k], weights=0.5 * cot, minlength=len(w))
+        return np.maximum(w, 1e-3 * np.abs(w).mean())
+
+    @cached_property
     def degree(self) -> np.ndarray:
         return np.diff(self.adjacency.indptr)
 

@@ -17,7 +17,12 @@ from pipeseam.errors import MeshError, SeamError
 from pipeseam.mesh_topology import MeshTopology, validate_mesh
 from pipeseam.seam_insertion import insert_polyline
 from pipeseam.seam_paths import default_start, edge_only_seam, guided_edge_seam, plain_dijkstra_seam
-from pipeseam.smoothing import boundary_aligned_field, polish_cross_field, smooth_cross_field
+from pipeseam.smoothing import (
+    boundary_aligned_field,
+    harmonic_cross_field,
+    polish_cross_field,
+    smooth_cross_field,
+)
 from pipeseam.streamline import circumferential_function, trace_level_curve, wrap
 
 __all__ = ["Seam", "FieldResult", "solve_seam", "estimate_axis_field"]
@@ -113,14 +118,14 @@ def estimate_axis_field(
             cf = CrossField(frames, frames.angle_of(curv.d1))
             data, weight = cf.phi, aniso * topo.degree
         else:
-            cf = boundary_aligned_field(frames, loops)
+            cf = harmonic_cross_field(boundary_aligned_field(frames, loops), topo.boundary_vertex_mask)
             data, weight = cf.phi, np.zeros(topo.n_vertices)
         res = smooth_cross_field(cf, max_sweeps)
         hist = res.singularities
         if not res.singularity_free:
             continue
         field_ = res.field
-        if polish:
+        if polish and how == "curvature":
             pol = polish_cross_field(field_, data, weight, iterations=polish)
             if pol.count_singularities() == 0:
                 field_ = pol

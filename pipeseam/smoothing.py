@@ -11,7 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.linalg import splu
 
 from pipeseam.cross_field import CrossField, FrameField
 
@@ -74,7 +76,9 @@ def polish_cross_field(
     times vertex degree). Used after the field is singularity-free; singularity-free
     fields stay so in practice, and the caller checks.
     """
-    T = cf.frames.transport_matrix(4)
+    topo = cf.frames.topo
+    cw = topo.cotan_weights
+    T = cf.frames.transport_matrix(4, cw / cw.mean())
     z0 = fidelity * weight * np.exp(4j * data_phi)
     phi = cf.phi.copy()
     for _ in range(iterations):
@@ -114,3 +118,32 @@ def boundary_aligned_field(frames: FrameField, loops: list[np.ndarray]) -> Cross
         z[idx] = s / np.maximum(np.abs(s), 1e-300)
     phi = np.angle(z) / 4.0
     return CrossField(frames, phi)
+
+
+def harmonic_cross_field(cf: CrossField, fixed: np.ndarray) -> CrossField:
+    """The smoothest cross-field that keeps the crosses at ``fixed`` vertices (global solve).
+
+    Minimises ``sum_ij w_ij |z_i - exp(4 i rho_ji) z_j|^2`` (cotangent weights ``w``) over the free vertices' RoSy vectors
+    with the fixed ones as Dirichlet data: the converged limit of Alg. 1 sweeps with those
+    vertices held. Used after the boundary-aligned initialisation, whose front-by-front
+    propagation depends on the triangulation; the global solve does not.
+
+    Parameters
+    ----------
+    cf : CrossField
+    fixed : (n,) bool
+    """
+    T = cf.frames.transport_matrix(4, cf.frames.topo.cotan_weights)
+    deg = np.asarray(abs(T).sum(axis=1)).ravel()
+    L = (sp.diags(deg) - T).tocsr()
+    free = np.flatnonzero(~fixed)
+    if len(free) == 0:
+        return cf
+    z = np.exp(4j * cf.phi)
+    rhs = -(L[free][:, fixed] @ z[fixed])
+    lu = splu(L[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+    zf = lu.solve(rhs.astype(complex))
+    phi = cf.phi.copy()
+    ok = np.abs(zf) > 1e-12
+    phi[free[ok]] = np.angle(zf[ok]) / 4.0
+    return CrossField(cf.frames, phi)

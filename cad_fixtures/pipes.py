@@ -31,6 +31,8 @@ __all__ = [
     "demo_assembly",
     "lofted_tube",
     "sphere_zone",
+    "rotation_minimizing_frames",
+    "circumferential_angle",
 ]
 
 
@@ -141,20 +143,22 @@ def rmf_sweep_ellipse() -> Fixture:
 
 
 def frenet_helix_sweep() -> Fixture:
-    """A circle swept along two turns of a helix with ``isFrenet=True``.
+    """A circle swept along 1.5 turns of a helix with ``isFrenet=True``.
 
-    Its native seam spirals by about 110 degrees relative to a
-    rotation-minimising frame of the helix (OCCT_NOTES.md).
+    Its native seam spirals by about 112 degrees relative to a
+    rotation-minimising frame of the helix (the Frenet frame turns by the
+    torsion integral, ``2 pi b / sqrt(a^2 + b^2)`` per turn, helix radius
+    ``a`` and pitch ``2 pi b``).
     """
     cq = _cq()
-    helix_r, pitch, height, radius = 15.0, 20.0, 40.0, 2.5
+    helix_r, pitch, height, radius = 15.0, 20.0, 30.0, 2.5
     path = cq.Wire.makeHelix(pitch, height, helix_r)
     solid = _sweep(_circle_at_start(path, radius), path, frenet=True)
     t = np.linspace(0.0, 2 * math.pi * height / pitch, 400)
     axis = np.c_[helix_r * np.cos(t), helix_r * np.sin(t), pitch * t / (2 * math.pi)]
     return Fixture("frenet_helix_sweep", solid.wrapped, axis, radius,
-                   "Frenet sweep along a helix (radius 15, pitch 20, 2 turns); the native "
-                   "seam spirals ~110 degrees", expected_pipes=1, expected_planar=2,
+                   "Frenet sweep along a helix (radius 15, pitch 20, 1.5 turns); the native "
+                   "seam spirals ~112 degrees", expected_pipes=1, expected_planar=2,
                    meta={"helix_radius": helix_r, "pitch": pitch, "height": height})
 
 
@@ -185,7 +189,7 @@ def fused_bend() -> Fixture:
     """Cylinder + 90-degree torus section + cylinder, built separately and fused.
 
     Each primitive is rotated about its own axis first so that the native
-    seams sit at unrelated angles (37, 71 and 200 degrees).
+    seams sit at unrelated angles (37, 71 and 140 degrees).
     """
     cq = _cq()
     r, bend, l1, l2 = 3.0, 12.0, 20.0, 25.0
@@ -195,7 +199,7 @@ def fused_bend() -> Fixture:
     prof = prof.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), 71.0)
     elbow = cq.Solid.revolve(prof, [], 90.0, cq.Vector(bend, 0, 0), cq.Vector(bend, 1, 0))
     c2 = cq.Solid.makeCylinder(r, l2, cq.Vector(bend, 0, bend), cq.Vector(1, 0, 0))
-    c2 = c2.rotate(cq.Vector(bend, 0, bend), cq.Vector(bend + 1, 0, bend), 200.0)
+    c2 = c2.rotate(cq.Vector(bend, 0, bend), cq.Vector(bend + 1, 0, bend), 140.0)
     fused = c1.fuse(elbow).fuse(c2).clean()
     t = np.linspace(0, math.pi / 2, 60)
     arc = np.c_[bend - bend * np.cos(t), np.zeros_like(t), bend * np.sin(t)]
@@ -320,6 +324,73 @@ def sphere_zone() -> Fixture:
     return Fixture("sphere_zone", shape.wrapped, axis, 10.0,
                    "umbilical pipe face (sphere zone, 2 loops) and two planar discs",
                    expected_pipes=1, expected_planar=2)
+
+
+def rotation_minimizing_frames(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008).
+
+    Parameters
+    ----------
+    path : np.ndarray
+        ``(k, 3)`` axis points, ``k >= 2``.
+
+    Returns
+    -------
+    tangents, normals, binormals : np.ndarray
+        Each ``(k, 3)`` unit vectors; the first normal is an arbitrary
+        vector orthogonal to the first tangent.
+    """
+    path = np.asarray(path, dtype=float)
+    seg = np.diff(path, axis=0)
+    t = np.empty_like(path)
+    t[0], t[-1] = seg[0], seg[-1]
+    t[1:-1] = seg[:-1] / np.linalg.norm(seg[:-1], axis=1, keepdims=True) + \
+        seg[1:] / np.linalg.norm(seg[1:], axis=1, keepdims=True)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    r = np.empty_like(path)
+    helper = np.eye(3)[int(np.argmin(np.abs(t[0])))]
+    r[0] = np.cross(t[0], helper)
+    r[0] /= np.linalg.norm(r[0])
+    for i in range(len(path) - 1):
+        v1 = path[i + 1] - path[i]
+        c1 = v1 @ v1
+        rl = r[i] - (2.0 / c1) * (v1 @ r[i]) * v1
+        tl = t[i] - (2.0 / c1) * (v1 @ t[i]) * v1
+        v2 = t[i + 1] - tl
+        c2 = v2 @ v2
+        r[i + 1] = rl - (2.0 / c2) * (v2 @ rl) * v2 if c2 > 1e-30 else rl
+        r[i + 1] -= (r[i + 1] @ t[i + 1]) * t[i + 1]
+        r[i + 1] /= np.linalg.norm(r[i + 1])
+    return t, r, np.cross(t, r)
+
+
+def circumferential_angle(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Angle (radians) of each point about the axis, in the axis' rotation-minimising frame.
+
+    Each point is assigned to the nearest axis sample (fine paths give
+    accurate angles); a seam that follows the axis direction exactly has a
+    constant angle.
+
+    Parameters
+    ----------
+    points : np.ndarray
+        ``(n, 3)`` points on the pipe surface.
+    path : np.ndarray
+        ``(k, 3)`` axis polyline.
+
+    Returns
+    -------
+    np.ndarray
+        ``(n,)`` angles in ``(-pi, pi]``.
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float)
+    t, r, b = rotation_minimizing_frames(path)
+    _, idx = cKDTree(path).query(points)
+    d = points - path[idx]
+    d -= np.einsum("ij,ij->i", d, t[idx])[:, None] * t[idx]
+    return np.arctan2(np.einsum("ij,ij->i", d, b[idx]), np.einsum("ij,ij->i", d, r[idx]))
 
 
 FIXTURES: dict[str, Callable[[], Fixture]] = {

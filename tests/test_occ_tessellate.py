@@ -236,6 +236,16 @@ def test_not_pipes():
         assert all(r.role != "pipe" for r in classify_faces(fms))
 
 
+def test_cone_frustum_is_pipe_and_apex_cone_is_not():
+    for solid, expect in ((cq.Solid.makeCone(3, 1.5, 5), "pipe"), (cq.Solid.makeCone(3, 0, 5),
+                                                                    "other")):
+        fms = tessellate(solid)
+        cone = next(i for i, f in enumerate(fms) if f.surface_type == "cone")
+        assert classify_faces(fms)[cone].role == expect
+    apex = next(f for f in tessellate(cq.Solid.makeCone(3, 0, 5)) if f.surface_type == "cone")
+    assert len(apex.loops) == 1 and apex.euler_characteristic() == 1  # apex welded to one node
+
+
 def test_tube_test_without_native_seam():
     fx, fms, _, _ = built("rmf_sweep_circle_3d_spline")
     fm = next(f for f in fms if f.surface_type == "bspline")
@@ -252,14 +262,20 @@ def test_tube_test_without_native_seam():
 # ---------------------------------------------------------------- files and kinds
 
 
-@pytest.mark.parametrize("suffix", [".step", ".brep"])
-def test_round_trip(tmp_path, suffix):
-    fx, fms, _, _ = built("hollow_pipe")
+def _signature(fms, roles):
+    return [(f.surface_type, len(f.loops), len(f.native_seam_edges), f.euler_characteristic(),
+             r.role) for f, r in zip(fms, roles, strict=True)]
+
+
+@pytest.mark.parametrize("name, suffix", [(n, ".step") for n in sorted(ALL)]
+                         + [("demo_assembly", ".brep"), ("hollow_pipe", ".stp")])
+def test_round_trip(tmp_path, name, suffix):
+    """Written and re-read, a model gives the same faces in the same order."""
+    fx, fms, roles, _ = built(name)
     path = write_shape(fx.shape, tmp_path / f"model{suffix}")
     back = read_shape(path)
     fms2 = tessellate(back)
-    assert [f.surface_type for f in fms2] == [f.surface_type for f in fms]
-    assert [len(f.loops) for f in fms2] == [len(f.loops) for f in fms]
+    assert _signature(fms2, classify_faces(fms2)) == _signature(fms, roles)
 
 
 def test_bad_files(tmp_path):
@@ -329,3 +345,43 @@ def test_located_shape():
     for fa, fb in zip(a, b, strict=True):
         assert np.allclose(fb.vertices - fa.vertices, [100, 0, 0], atol=1e-6)
         assert len(fb.loops) == len(fa.loops)
+
+
+def _densify(path: np.ndarray, n: int = 4000) -> np.ndarray:
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, path[:, k]) for k in range(3)], axis=1)
+
+
+@pytest.mark.parametrize("name, low, high", [
+    ("frenet_helix_sweep", 95.0, 130.0),
+    ("rmf_sweep_circle_planar_spline", 0.0, 1.0),
+    ("line_arc_line_sweep", 0.0, 1.0),
+    ("fused_bend", 0.0, 1.0),
+])
+def test_native_seam_spread(name, low, high):
+    """The fixtures' native seams spiral as documented (measured in an RMF of the axis)."""
+    from cad_fixtures.pipes import circumferential_angle
+
+    fx, fms, _, _ = built(name)
+    path = _densify(fx.axis_paths[0])
+    spreads = []
+    for fm in fms:
+        for sn in fm.seam_nodes:
+            th = np.unwrap(circumferential_angle(fm.vertices[sn], path))
+            spreads.append(np.degrees(th.max() - th.min()))
+    assert spreads and all(low <= s <= high for s in spreads), spreads
+
+
+def test_fused_bend_native_seams_at_unrelated_angles():
+    from cad_fixtures.pipes import circumferential_angle
+
+    fx, fms, _, _ = built("fused_bend")
+    path = _densify(fx.axis_paths[0])
+    means = [float(np.angle(np.exp(1j * circumferential_angle(fm.vertices[sn], path)).mean()))
+             for fm in fms for sn in fm.seam_nodes]
+    assert len(means) == 3
+    for i in range(3):
+        for j in range(i + 1, 3):
+            d = abs(np.angle(np.exp(1j * (means[i] - means[j]))))
+            assert np.degrees(d) > 20.0

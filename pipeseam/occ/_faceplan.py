@@ -1,0 +1,306 @@
+"""Per-face analysis for the seam write-back: loops, native seam, cut curves.
+
+A seamed face is described by its two *loops* (the boundary chains a seam runs
+between, each as oriented edges in the order of the face's own wire, so that both
+are traversed with the face on their left) and, for a periodic face, the period
+vector of its native seam. A *cut* is a curve from loop ``a`` to loop ``b`` in the
+face's parameter plane: the solved seam, or the extra cut of ``split`` mode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepTools import BRepTools, BRepTools_WireExplorer
+from OCP.GCPnts import GCPnts_AbscissaPoint
+from OCP.Geom import Geom_Surface
+from OCP.Geom2d import Geom2d_BSplineCurve
+from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
+from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED, TopAbs_WIRE
+from OCP.TopExp import TopExp, TopExp_Explorer
+from OCP.TopLoc import TopLoc_Location
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
+
+from pipeseam.errors import PipeseamError
+
+from ._pcurve import edge_deviation, fit_pcurve, project_polyline, uv_of
+
+__all__ = ["WriteBackError", "FaceInfo", "analyse_face", "snap_to_loop", "loop_point_at"]
+
+
+class WriteBackError(PipeseamError):
+    """A seam could not be written back into a face (the face is kept unchanged)."""
+
+
+@dataclass
+class FaceInfo:
+    """What the write-back needs to know about one face.
+
+    Attributes
+    ----------
+    face : TopoDS_Face
+        The face, FORWARD.
+    surf, loc : Geom_Surface, TopLoc_Location
+        Its surface and the surface's location (as stored in the face).
+    gsurf : Geom_Surface
+        The located surface (global coordinates), for projection.
+    loops : list of list of TopoDS_Edge
+        The two loops, oriented edges in wire order.
+    seam : TopoDS_Edge or None
+        The native seam edge (periodic faces).
+    period : ndarray (2,)
+        Shift of the native seam's second use relative to its first; zero if none.
+    """
+
+    face: TopoDS_Face
+    surf: Geom_Surface
+    loc: TopLoc_Location
+    gsurf: Geom_Surface
+    loops: list[list[TopoDS_Edge]]
+    seam: TopoDS_Edge | None
+    period: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def periodic(self) -> bool:
+        """Whether the face closes on itself through a native seam."""
+        return self.seam is not None
+
+    def periods(self) -> tuple[float | None, float | None]:
+        """Period of u and of v where the face closes, else ``None``."""
+        return tuple(abs(float(x)) if abs(x) > 1e-9 else None for x in self.period)
+
+
+def _wire_edges(wire, face: TopoDS_Face) -> list[TopoDS_Edge]:
+    out = []
+    exp = BRepTools_WireExplorer(TopoDS.Wire_s(wire), face)
+    while exp.More():
+        out.append(TopoDS.Edge_s(exp.Current()))
+        exp.Next()
+    return out
+
+
+def analyse_face(face: TopoDS_Face) -> FaceInfo:
+    """Find the two loops of a face and its native seam.
+
+    Raises
+    ------
+    WriteBackError
+        If the face is not an annulus (one wire with a native seam, or two wires).
+    """
+    face = TopoDS.Face_s(face.Oriented(TopAbs_FORWARD))
+    loc = TopLoc_Location()
+    surf = BRep_Tool.Surface_s(face, loc)
+    gsurf = BRep_Tool.Surface_s(face)
+    wires = []
+    exp = TopExp_Explorer(face, TopAbs_WIRE)
+    while exp.More():
+        wires.append(_wire_edges(exp.Current(), face))
+        exp.Next()
+    if len(wires) == 1:
+        edges = wires[0]
+        seam_pos = [
+            i
+            for i, e in enumerate(edges)
+            if any(j != i and edges[j].IsSame(e) for j in range(len(edges)))
+        ]
+        if len(seam_pos) != 2:
+            raise WriteBackError(
+                f"face has one wire with {len(seam_pos)} repeated edges; not a pipe annulus"
+            )
+        i, j = seam_pos
+        seam = edges[i]
+        loops = [edges[i + 1 : j], edges[j + 1 :] + edges[:i]]
+        if not loops[0] or not loops[1]:
+            raise WriteBackError("face has an empty loop")
+        f, l_ = BRep_Tool.Range_s(seam)
+        tm = 0.5 * (f + l_)
+        c1 = BRep_Tool.CurveOnSurface_s(seam, face, f, l_)
+        c2 = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(seam.Reversed()), face, f, l_)
+        period = uv_of(c1, tm) - uv_of(c2, tm)
+        k = int(np.argmax(np.abs(period)))
+        per = surf.UPeriod() if k == 0 else surf.VPeriod()
+        if abs(abs(period[k]) - per) > 1e-6 * max(1.0, per):
+            raise WriteBackError("native seam's pcurves are not one period apart")
+        period = np.zeros(2)
+        period[k] = per
+        return FaceInfo(face, surf, loc, gsurf, loops, TopoDS.Edge_s(seam), period)
+    if len(wires) == 2:
+        return FaceInfo(face, surf, loc, gsurf, wires, None)
+    raise WriteBackError(
+        f"face has {len(wires)} wires; faces with inner loops are not supported yet"
+    )
+
+
+def snap_to_loop(info: FaceInfo, point: np.ndarray) -> tuple[int, int, float, float]:
+    """Closest point of a loop to ``point``.
+
+    Returns
+    -------
+    (loop, position, t, distance)
+        Loop number, position of the edge in the loop, parameter on that edge, distance.
+    """
+    gp = gp_Pnt(*map(float, point))
+    best = (-1, -1, 0.0, np.inf)
+    for li, loop in enumerate(info.loops):
+        for pi, edge in enumerate(loop):
+            f, l_ = BRep_Tool.Range_s(edge)
+            adaptor = BRepAdaptor_Curve(edge)
+            for t in (f, l_):
+                d = adaptor.Value(t).Distance(gp)
+                if d < best[3]:
+                    best = (li, pi, t, d)
+            eloc = TopLoc_Location()
+            curve = BRep_Tool.Curve_s(edge, eloc, f, l_)
+            if curve is None:
+                continue
+            local = gp.Transformed(eloc.Transformation().Inverted())
+            proj = GeomAPI_ProjectPointOnCurve(local, curve, f, l_)
+            if proj.NbPoints() > 0 and proj.LowerDistance() < best[3]:
+                best = (li, pi, proj.LowerDistanceParameter(), proj.LowerDistance())
+    return best
+
+
+def _length(edge: TopoDS_Edge, a: float, b: float) -> float:
+    return GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(edge), a, b)
+
+
+def loop_point_at(loop: list[TopoDS_Edge], pos: int, t: float, fraction: float):
+    """Point ``fraction`` of the loop's length further along it from ``(pos, t)``.
+
+    Returns
+    -------
+    (position, t)
+        Position of the edge in the loop and parameter on that edge.
+    """
+    lengths, offsets = [], []
+    for edge in loop:
+        f, l_ = BRep_Tool.Range_s(edge)
+        lengths.append(_length(edge, f, l_))
+    total = sum(lengths)
+    for i, edge in enumerate(loop):
+        f, l_ = BRep_Tool.Range_s(edge)
+        offsets.append(sum(lengths[:i]))
+    f, l_ = BRep_Tool.Range_s(loop[pos])
+    fwd = loop[pos].Orientation() == TopAbs_FORWARD
+    s0 = offsets[pos] + (_length(loop[pos], f, t) if fwd else _length(loop[pos], t, l_))
+    target = (s0 + fraction * total) % total
+    for i, edge in enumerate(loop):
+        if target <= offsets[i] + lengths[i] + 1e-12 or i == len(loop) - 1:
+            d = min(max(target - offsets[i], 0.0), lengths[i])
+            f, l_ = BRep_Tool.Range_s(edge)
+            adaptor = BRepAdaptor_Curve(edge)
+            if edge.Orientation() == TopAbs_FORWARD:
+                return i, GCPnts_AbscissaPoint(adaptor, d, f).Parameter()
+            return i, GCPnts_AbscissaPoint(adaptor, -d, l_).Parameter()
+    raise WriteBackError("empty loop")  # pragma: no cover
+
+
+def loop_uv(info: FaceInfo, edge: TopoDS_Edge, t: float, near: np.ndarray) -> np.ndarray:
+    """UV of parameter ``t`` of a loop edge on the face, shifted by periods nearest ``near``."""
+    f, l_ = BRep_Tool.Range_s(edge, info.face)
+    uv = uv_of(BRep_Tool.CurveOnSurface_s(edge, info.face, f, l_), t)
+    return uv + nearest_shift(info, near - uv)
+
+
+def nearest_shift(info: FaceInfo, delta: np.ndarray) -> np.ndarray:
+    """Whole-period shift closest to ``delta`` (zero for a non-periodic face)."""
+    shift = np.zeros(2)
+    for k, per in enumerate(info.periods()):
+        if per:
+            shift[k] = per * np.round(delta[k] / per)
+    return shift
+
+
+def _metric(surf: Geom_Surface, uv: np.ndarray) -> float:
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    surf.D1(float(uv[0]), float(uv[1]), p, du, dv)
+    return max(du.Magnitude(), dv.Magnitude(), 1e-12)
+
+
+def fit_cut(
+    info: FaceInfo,
+    points: np.ndarray,
+    uv_a: np.ndarray,
+    uv_b: np.ndarray,
+    p_a: np.ndarray,
+    p_b: np.ndarray,
+    tol: float,
+) -> tuple[Geom2d_BSplineCurve, float, np.ndarray]:
+    """Fit the pcurve of a solved seam whose ends are snapped to given loop points.
+
+    Parameters
+    ----------
+    points : (n, 3) ndarray
+        The polyline, oriented from loop ``a`` to loop ``b``.
+    uv_a, uv_b : ndarray (2,)
+        Exact parameters of the snapped end points (only their class modulo the period
+        matters; they are shifted next to the projected polyline).
+    p_a, p_b : ndarray (3,)
+        The snapped end points in 3-D.
+    tol : float
+        Allowed deviation from the polyline.
+
+    Returns
+    -------
+    (curve, length, uv)
+        The pcurve on ``[0, length]`` and the parameter-plane points it was fitted to.
+    """
+    pts = np.asarray(points, dtype=float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    spacing = float(seg.mean()) if len(seg) else 0.0
+    keep = [
+        i
+        for i in range(1, len(pts) - 1)
+        if min(np.linalg.norm(pts[i] - p_a), np.linalg.norm(pts[i] - p_b))
+        > max(2 * tol, 0.3 * spacing)
+    ]
+    pts = np.vstack([p_a, pts[keep], p_b])
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(info.face)
+    uv = project_polyline(info.gsurf, pts, min(tol, 1e-6), info.periods(), (u0, u1, v0, v1))
+    uv[0] = uv_a + nearest_shift(info, uv[1 if len(uv) > 2 else 0] - uv_a)
+    uv[-1] = uv_b + nearest_shift(info, uv[-2 if len(uv) > 2 else -1] - uv_b)
+    if len(uv) == 2:
+        uv[-1] = uv_b + nearest_shift(info, uv[0] - uv_b)
+    par = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    if par[-1] <= 0:
+        raise WriteBackError("degenerate seam polyline")
+    metric = _metric(info.gsurf, uv[len(uv) // 2])
+    curve = fit_pcurve(uv, par, 0.25 * tol / metric)
+    return curve, float(curve.LastParameter()), uv
+
+
+def offset_cut(
+    curve: Geom2d_BSplineCurve, shift: np.ndarray, uv_a: np.ndarray, uv_b: np.ndarray
+) -> Geom2d_BSplineCurve:
+    """A copy of ``curve`` moved by ``shift``, bent linearly so it runs from ``uv_a`` to ``uv_b``."""
+    out = curve.Copy()
+    n = out.NbPoles()
+    start = uv_of(curve, curve.FirstParameter()) + shift
+    end = uv_of(curve, curve.LastParameter()) + shift
+    da, db = uv_a - start, uv_b - end
+    for i in range(1, n + 1):
+        w = (i - 1) / max(n - 1, 1)
+        p = out.Pole(i)
+        q = np.array([p.X(), p.Y()]) + shift + (1 - w) * da + w * db
+        out.SetPole(i, gp_Pnt2d(float(q[0]), float(q[1])))
+    return out
+
+
+def first_last(edge: TopoDS_Edge):
+    """First and last vertex of an edge in its own (FORWARD) sense."""
+    e = TopoDS.Edge_s(edge.Oriented(TopAbs_FORWARD))
+    return TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e)
+
+
+def is_reversed(edge: TopoDS_Edge) -> bool:
+    """Whether an oriented edge is REVERSED."""
+    return edge.Orientation() == TopAbs_REVERSED
+
+
+def cut_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
+    """Largest distance of the polyline points to the seam edge."""
+    return edge_deviation(edge, points)

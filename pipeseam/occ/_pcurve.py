@@ -1,0 +1,218 @@
+"""Curves on surfaces for the seam write-back: projection, fitting, pieces, edges.
+
+Everything here works on one face's own surface and its ``(u, v)`` parameters.
+A *shift* is a translation of a pcurve by whole periods of a periodic surface.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepLib import BRepLib
+from OCP.Geom import Geom_Surface
+from OCP.Geom2d import Geom2d_BSplineCurve, Geom2d_Curve
+from OCP.Geom2dAPI import Geom2dAPI_Interpolate, Geom2dAPI_PointsToBSpline
+from OCP.GeomAbs import GeomAbs_C2
+from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec2d
+from OCP.ShapeAnalysis import ShapeAnalysis_Surface
+from OCP.TColgp import TColgp_Array1OfPnt2d, TColgp_HArray1OfPnt2d
+from OCP.TColStd import TColStd_Array1OfReal, TColStd_HArray1OfReal
+from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+from OCP.TopLoc import TopLoc_Location
+from OCP.TopoDS import TopoDS_Edge, TopoDS_Vertex
+
+__all__ = [
+    "project_polyline",
+    "fit_pcurve",
+    "translated",
+    "piece_pcurve",
+    "edge_from_pcurve",
+    "edge_deviation",
+    "uv_of",
+]
+
+
+def uv_of(c2d: Geom2d_Curve, t: float) -> np.ndarray:
+    """Return the point of a pcurve at parameter ``t`` as an array ``(u, v)``."""
+    p = c2d.Value(t)
+    return np.array([p.X(), p.Y()])
+
+
+def project_polyline(
+    surf: Geom_Surface,
+    points: np.ndarray,
+    tol: float,
+    periods: tuple[float | None, float | None],
+    uv_box: tuple[float, float, float, float],
+) -> np.ndarray:
+    """Project 3-D points onto a surface and unwrap the periodic parameters.
+
+    Parameters
+    ----------
+    surf : Geom_Surface
+        The surface, located (global coordinates).
+    points : (n, 3) ndarray
+        The polyline.
+    tol : float
+        Projection precision.
+    periods : (float or None, float or None)
+        Period of u and of v, ``None`` where not periodic.
+    uv_box : (umin, umax, vmin, vmax)
+        The face's parameter box; the unwrapped curve is shifted by whole periods so its
+        middle lies closest to the box centre.
+
+    Returns
+    -------
+    (n, 2) ndarray
+        ``(u, v)`` per point, continuous across the periods.
+    """
+    sas = ShapeAnalysis_Surface(surf)
+    uv = np.empty((len(points), 2))
+    prev = None
+    for i, p in enumerate(np.asarray(points, dtype=float)):
+        gp = gp_Pnt(*map(float, p))
+        q = sas.ValueOfUV(gp, tol) if prev is None else sas.NextValueOfUV(prev, gp, tol)
+        uv[i] = (q.X(), q.Y())
+        prev = q
+    centre = ((uv_box[0] + uv_box[1]) / 2, (uv_box[2] + uv_box[3]) / 2)
+    for k, per in enumerate(periods):
+        if per:
+            uv[:, k] = np.unwrap(uv[:, k], period=per)
+            mid = uv[len(uv) // 2, k]
+            uv[:, k] += per * np.round((centre[k] - mid) / per)
+    return uv
+
+
+def _arr2d(uv: np.ndarray) -> TColgp_Array1OfPnt2d:
+    arr = TColgp_Array1OfPnt2d(1, len(uv))
+    for i, (u, v) in enumerate(uv):
+        arr.SetValue(i + 1, gp_Pnt2d(float(u), float(v)))
+    return arr
+
+
+def fit_pcurve(uv: np.ndarray, params: np.ndarray, tol2d: float) -> Geom2d_BSplineCurve:
+    """Approximate points in the parameter plane by a B-spline through both end points.
+
+    Parameters
+    ----------
+    uv : (n, 2) ndarray
+        The points (n >= 2).
+    params : (n,) ndarray
+        Increasing curve parameters of the points (e.g. 3-D chord length).
+    tol2d : float
+        Approximation tolerance in the parameter plane.
+
+    Returns
+    -------
+    Geom2d_BSplineCurve
+        Its first and last poles are exactly ``uv[0]`` and ``uv[-1]``.
+    """
+    uv = np.asarray(uv, dtype=float)
+    if len(uv) < 4:
+        pts = TColgp_HArray1OfPnt2d(1, len(uv))
+        par = TColStd_HArray1OfReal(1, len(uv))
+        for i, (u, v) in enumerate(uv):
+            pts.SetValue(i + 1, gp_Pnt2d(float(u), float(v)))
+            par.SetValue(i + 1, float(params[i]))
+        interp = Geom2dAPI_Interpolate(pts, par, False, 1e-9)
+        interp.Perform()
+        curve = interp.Curve()
+    else:
+        par = TColStd_Array1OfReal(1, len(uv))
+        for i, t in enumerate(params):
+            par.SetValue(i + 1, float(t))
+        curve = Geom2dAPI_PointsToBSpline(_arr2d(uv), par, 3, 8, GeomAbs_C2, tol2d).Curve()
+    curve.SetPole(1, gp_Pnt2d(float(uv[0, 0]), float(uv[0, 1])))
+    curve.SetPole(curve.NbPoles(), gp_Pnt2d(float(uv[-1, 0]), float(uv[-1, 1])))
+    return curve
+
+
+def translated(c2d: Geom2d_Curve, shift: np.ndarray) -> Geom2d_Curve:
+    """Return ``c2d`` (the same handle when ``shift`` is zero) translated by ``shift``."""
+    if abs(shift[0]) < 1e-15 and abs(shift[1]) < 1e-15:
+        return c2d
+    return c2d.Translated(gp_Vec2d(float(shift[0]), float(shift[1])))
+
+
+def piece_pcurve(
+    c2d: Geom2d_Curve, first: float, last: float, a: float, b: float
+) -> Geom2d_Curve:
+    """Return a pcurve valid on ``[a, b]`` for a piece of an edge whose pcurve is ``c2d``.
+
+    ``c2d`` is the pcurve of a closed edge on ``[first, last]``; for ``b > last`` (a piece
+    that rolls over the old vertex) the curve continues as ``c2d(t - (last - first))``
+    translated by ``c2d(last) - c2d(first)``. Lines and periodic curves continue
+    naturally and are returned as they are; other curves are re-interpolated.
+    """
+    if b <= last + 1e-12 and a >= first - 1e-12:
+        return c2d
+    period = last - first
+    jump = uv_of(c2d, last) - uv_of(c2d, first)
+
+    def wanted(t: float) -> np.ndarray:
+        if t <= last:
+            return uv_of(c2d, t)
+        return uv_of(c2d, t - period) + jump
+
+    ts = np.linspace(a, b, 9)
+    if c2d.IsPeriodic() or (c2d.LastParameter() >= b and c2d.FirstParameter() <= a):
+        if all(np.linalg.norm(uv_of(c2d, t) - wanted(t)) < 1e-9 for t in ts):
+            return c2d
+    ts = np.linspace(a, b, 65)
+    pts = TColgp_HArray1OfPnt2d(1, len(ts))
+    par = TColStd_HArray1OfReal(1, len(ts))
+    for i, t in enumerate(ts):
+        w = wanted(t)
+        pts.SetValue(i + 1, gp_Pnt2d(float(w[0]), float(w[1])))
+        par.SetValue(i + 1, float(t))
+    interp = Geom2dAPI_Interpolate(pts, par, False, 1e-12)
+    interp.Perform()
+    return interp.Curve()
+
+
+def edge_from_pcurve(
+    c2d: Geom2d_Curve,
+    surf: Geom_Surface,
+    loc: TopLoc_Location,
+    v1: TopoDS_Vertex,
+    v2: TopoDS_Vertex,
+    first: float,
+    last: float,
+    tol: float,
+) -> TopoDS_Edge:
+    """Make an edge from a pcurve on a (located) surface between two given vertices.
+
+    The 3-D curve is computed from the pcurve (``BRepLib.BuildCurves3d_s``).
+    """
+    builder = BRep_Builder()
+    edge = TopoDS_Edge()
+    builder.MakeEdge(edge)
+    builder.UpdateEdge(edge, c2d, surf, loc, tol)
+    builder.Add(edge, v1.Oriented(TopAbs_FORWARD))
+    builder.Add(edge, v2.Oriented(TopAbs_REVERSED))
+    builder.Range(edge, first, last)
+    BRepLib.BuildCurves3d_s(edge, 1e-7)
+    BRepLib.SameParameter_s(edge, tol)
+    return edge
+
+
+def edge_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
+    """Largest distance from the points to the edge's 3-D curve (within its range)."""
+    first, last = BRep_Tool.Range_s(edge)
+    loc = TopLoc_Location()
+    curve = BRep_Tool.Curve_s(edge, loc, first, last)
+    trsf = loc.Transformation()
+    adaptor = BRepAdaptor_Curve(edge)
+    p0, p1 = adaptor.Value(first), adaptor.Value(last)
+    worst = 0.0
+    for p in np.asarray(points, dtype=float):
+        gp = gp_Pnt(*map(float, p))
+        best = min(gp.Distance(p0), gp.Distance(p1))
+        local = gp.Transformed(trsf.Inverted())
+        proj = GeomAPI_ProjectPointOnCurve(local, curve, first, last)
+        if proj.NbPoints() > 0:
+            best = min(best, proj.LowerDistance())
+        worst = max(worst, best)
+    return worst

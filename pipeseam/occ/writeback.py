@@ -1,0 +1,574 @@
+"""Write solved seams back into a B-rep as real edges.
+
+Two output modes (see issue 4):
+
+``split``
+    Each seamed face is cut along its seam(s) into patches with four sides (loop, seam,
+    loop, seam). A periodic face with one seam gets a second cut, the seam moved by half
+    a period and bent to end at the points half-way round each loop, so the native seam
+    disappears and the face becomes two patches of similar size.
+``seam``
+    Each seamed face keeps one seam edge, the solved one, used twice in its wire
+    (FORWARD and REVERSED, its two pcurves one period apart), replacing the native seam.
+
+In both modes the loop edges are split at the seam end points and replaced in the
+neighbouring faces too, so the shape stays connected. A face whose write-back fails
+is kept unchanged (with a note) and the others are still seamed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from OCP.Bnd import Bnd_Box
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepBndLib import BRepBndLib
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.BRepGProp import BRepGProp
+from OCP.BRepLib import BRepLib
+from OCP.GProp import GProp_GProps
+from OCP.Standard import Standard_Failure
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_VERTEX
+from OCP.TopExp import TopExp
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Wire
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
+
+from ._faceplan import (
+    FaceInfo,
+    WriteBackError,
+    analyse_face,
+    cut_deviation,
+    fit_cut,
+    loop_point_at,
+    loop_uv,
+    nearest_shift,
+    offset_cut,
+    snap_to_loop,
+)
+from ._pcurve import edge_from_pcurve, fit_pcurve, translated, uv_of
+from ._topology import (
+    Registry,
+    add_piece_pcurves,
+    make_pieces,
+    oriented_pieces,
+    rebuild_face_edges,
+    rebuild_shape,
+)
+
+__all__ = ["FaceWriteResult", "WriteResult", "WriteBackError", "write_seams", "seam_edge"]
+
+MODES = ("split", "seam")
+
+
+@dataclass
+class FaceWriteResult:
+    """Outcome of the write-back for one input face.
+
+    Attributes
+    ----------
+    index : int
+        The face's index in the input shape (``TopExp.MapShapes_s`` order).
+    ok : bool
+        False if a seam was asked for and could not be written (face kept unchanged).
+    output_faces : list of int
+        Indices of the output shape's faces that came from this face.
+    seam_edges : list of TopoDS_Edge
+        The solved seams as edges of the output shape.
+    note : str
+        Why the face failed or was kept unchanged.
+    deviation : float
+        Largest distance of the polyline points to the seam edges.
+    """
+
+    index: int
+    ok: bool
+    output_faces: list[int] = field(default_factory=list)
+    seam_edges: list[TopoDS_Edge] = field(default_factory=list)
+    note: str = ""
+    deviation: float = 0.0
+
+
+@dataclass
+class WriteResult:
+    """The shape with seams and one :class:`FaceWriteResult` per input face."""
+
+    shape: TopoDS_Shape
+    faces: list[FaceWriteResult]
+    valid: bool
+
+
+def _index_map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, m)
+    return m
+
+
+def _area(shape: TopoDS_Shape) -> float:
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props, 1e-9)
+    return props.Mass()
+
+
+def default_tolerance(shape: TopoDS_Shape) -> float:
+    """Default seam tolerance: 1e-3 of the bounding-box diagonal."""
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box)
+    if box.IsVoid():
+        return 1e-3
+    return 1e-3 * float(np.sqrt(box.SquareExtent()))
+
+
+@dataclass
+class _Cut:
+    curve: object  # Geom2d curve, native parameters of the face, loop a -> loop b
+    length: float
+    keys: tuple  # point keys at loop a and loop b
+    solved: bool
+    points: np.ndarray | None = None
+    edge: TopoDS_Edge | None = None
+
+
+@dataclass
+class _Plan:
+    index: int
+    info: FaceInfo
+    polylines: list[np.ndarray]
+    ends: list[tuple] = field(default_factory=list)  # per polyline: ((pos_a, t_a), (pos_b, t_b))
+    cuts: list[_Cut] = field(default_factory=list)
+    orientation: object = TopAbs_FORWARD
+
+
+def _orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
+    poly = np.asarray(poly, dtype=float)
+    if poly.ndim != 2 or poly.shape[1] != 3 or len(poly) < 2:
+        raise WriteBackError("a seam polyline must be an (n >= 2, 3) array")
+    s0, s1 = snap_to_loop(info, poly[0]), snap_to_loop(info, poly[-1])
+    if s0[0] == s1[0]:
+        raise WriteBackError("seam polyline starts and ends on the same loop")
+    limit = max(20 * tol, 1e-6)
+    if max(s0[3], s1[3]) > limit:
+        raise WriteBackError(
+            f"seam end is {max(s0[3], s1[3]):.3g} from the loop (limit {limit:.3g})"
+        )
+    if s0[0] == 1:
+        poly, s0, s1 = poly[::-1], s1, s0
+    return poly, (s0[1], s0[2]), (s1[1], s1[2])
+
+
+def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
+    plans = {}
+    for idx, polys in seams.items():
+        if idx in excluded or not polys:
+            continue
+        try:
+            if not 0 <= idx < faces.Extent():
+                raise WriteBackError(f"no face {idx} in the shape")
+            info = analyse_face(TopoDS.Face_s(faces.FindKey(idx + 1)))
+            if mode == "seam" and len(polys) != 1:
+                raise WriteBackError(f"seam mode takes one seam per face, got {len(polys)}")
+            plan = _Plan(idx, info, [])
+            plan.orientation = faces.FindKey(idx + 1).Orientation()
+            for poly in polys:
+                p, ea, eb = _orient_and_snap(info, poly, tol)
+                plan.polylines.append(p)
+                plan.ends.append((ea, eb))
+            plans[idx] = plan
+        except (WriteBackError, Standard_Failure, RuntimeError) as exc:
+            notes[idx] = str(exc) or type(exc).__name__
+    return plans
+
+
+def _register_cuts(plans: dict[int, _Plan], reg: Registry, mode: str, tol: float):
+    for plan in plans.values():
+        loops = plan.info.loops
+        for poly, (ea, eb) in zip(plan.polylines, plan.ends, strict=True):
+            ka = reg.add(loops[0][ea[0]], ea[1])
+            kb = reg.add(loops[1][eb[0]], eb[1])
+            plan.cuts.append(_Cut(None, 0.0, (ka, kb), True, poly))
+    if mode != "split":
+        return
+    for plan in plans.values():
+        if len(plan.cuts) != 1:
+            continue
+        loops = plan.info.loops
+        keys = []
+        for side in (0, 1):
+            pos, t = _key_on_loop(reg, loops[side], plan.cuts[0].keys[side])
+            opos, ot = loop_point_at(loops[side], pos, t, 0.5)
+            keys.append(reg.add(loops[side][opos], ot))
+        plan.cuts.append(_Cut(None, 0.0, tuple(keys), False))
+
+
+def _key_on_loop(reg: Registry, loop: list[TopoDS_Edge], key: tuple) -> tuple[int, float]:
+    for pos, edge in enumerate(loop):
+        if key[0] == "e" and reg.edges.FindIndex(edge) == key[1]:
+            return pos, reg.param(key, edge)
+    if key[0] == "v":
+        v = reg.vertices.FindKey(key[1])
+        for pos, edge in enumerate(loop):
+            first, last = TopExp.FirstVertex_s(edge, True), TopExp.LastVertex_s(edge, True)
+            if first.IsSame(v) or last.IsSame(v):
+                return pos, reg.param(key, TopoDS.Edge_s(edge))
+    raise WriteBackError("split point is not on the face's loop")
+
+
+def _point(reg: Registry, key: tuple) -> np.ndarray:
+    p = BRep_Tool.Pnt_s(reg.vertex(key))
+    return np.array([p.X(), p.Y(), p.Z()])
+
+
+def _fit_cuts(plan: _Plan, reg: Registry, tol: float):
+    info = plan.info
+    for cut in plan.cuts:
+        if not cut.solved:
+            continue
+        (pa, ta), (pb, tb) = (_key_on_loop(reg, info.loops[s], cut.keys[s]) for s in (0, 1))
+        near = np.zeros(2)
+        uva = loop_uv(info, info.loops[0][pa], ta, near)
+        uvb = loop_uv(info, info.loops[1][pb], tb, near)
+        pts = cut.points
+        cut.curve, cut.length, _ = fit_cut(
+            info, pts, uva, uvb, _point(reg, cut.keys[0]), _point(reg, cut.keys[1]), tol
+        )
+    for cut in plan.cuts:
+        if cut.solved:
+            continue
+        base = plan.cuts[0]
+        shift = 0.5 * info.period
+        s_a = uv_of(base.curve, base.curve.FirstParameter()) + shift
+        s_b = uv_of(base.curve, base.curve.LastParameter()) + shift
+        (pa, ta), (pb, tb) = (_key_on_loop(reg, info.loops[s], cut.keys[s]) for s in (0, 1))
+        uva = loop_uv(info, info.loops[0][pa], ta, s_a)
+        uvb = loop_uv(info, info.loops[1][pb], tb, s_b)
+        if info.periodic:
+            cut.curve = offset_cut(base.curve, shift, uva, uvb)
+        else:
+            cut.curve = fit_pcurve(np.array([uva, uvb]), np.array([0.0, 1.0]), 1e-9)
+        cut.length = cut.curve.LastParameter()
+
+
+def _expanded_loop(loop, reg, pieces):
+    out = []
+    for e in loop:
+        out.extend(oriented_pieces(pieces[reg.edges.FindIndex(e)], e))
+    return out
+
+
+def _segment(expanded: list[TopoDS_Edge], start, end) -> list[TopoDS_Edge]:
+    n = len(expanded)
+    i0 = next(
+        (i for i, e in enumerate(expanded) if TopExp.FirstVertex_s(e, True).IsSame(start)), None
+    )
+    if i0 is None:
+        raise WriteBackError("cut end vertex not found on its loop")
+    out = []
+    for k in range(n):
+        e = expanded[(i0 + k) % n]
+        out.append(e)
+        if TopExp.LastVertex_s(e, True).IsSame(end):
+            return out
+    raise WriteBackError("loop does not reach the next cut")
+
+
+def _loop_position(expanded: list[TopoDS_Edge], vertex) -> int:
+    for i, e in enumerate(expanded):
+        if TopExp.FirstVertex_s(e, True).IsSame(vertex):
+            return i
+    raise WriteBackError("cut end vertex not found on its loop")
+
+
+def _build_face(plan: _Plan, reg: Registry, pieces, tol: float) -> list[TopoDS_Face]:
+    info = plan.info
+    builder = BRep_Builder()
+    face_tol = BRep_Tool.Tolerance_s(info.face)
+    exp = [_expanded_loop(loop, reg, pieces) for loop in info.loops]
+    verts = [(reg.vertex(c.keys[0]), reg.vertex(c.keys[1])) for c in plan.cuts]
+    order = sorted(range(len(plan.cuts)), key=lambda i: _loop_position(exp[0], verts[i][0]))
+    start = order.index(0)
+    order = order[start:] + order[:start]  # the solved seam first
+    native_pc = []
+    for loop in info.loops:
+        for e in loop:
+            idx = reg.edges.FindIndex(e)
+            native_pc += list(
+                zip(pieces[idx], add_piece_pcurves(pieces[idx], e, info.face), strict=True)
+            )
+    out, nk = [], len(order)
+    seam_uses: dict[int, list] = {}
+    for n, i in enumerate(order):
+        j = order[(n + 1) % nk]
+        surf = info.surf.Copy()
+        face = TopoDS_Face()
+        builder.MakeFace(face, surf, info.loc, face_tol)
+        elements = [(plan.cuts[i], True)]
+        elements += [(e, False) for e in _segment(exp[0], verts[i][0], verts[j][0])]
+        elements.append((plan.cuts[j], False))
+        elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
+        wire = TopoDS_Wire()
+        builder.MakeWire(wire)
+        prev_end, first_start = None, None
+        for item, rev in elements:
+            if isinstance(item, _Cut):
+                c = item.curve
+                a, b = uv_of(c, c.FirstParameter()), uv_of(c, c.LastParameter())
+                s_uv, e_uv = (b, a) if rev else (a, b)
+            else:
+                piece, c = next(pc for pc in native_pc if pc[0].edge.IsSame(item))
+                a, b = uv_of(c, piece.a), uv_of(c, piece.b)
+                fwd = item.Orientation() == TopAbs_FORWARD
+                s_uv, e_uv = (a, b) if fwd else (b, a)
+            shift = np.zeros(2) if prev_end is None else nearest_shift(info, prev_end - s_uv)
+            if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6:
+                raise WriteBackError("the new wire does not close in the parameter plane")
+            if first_start is None:
+                first_start = s_uv
+            prev_end = e_uv + shift
+            c_here = translated(c, shift)
+            if isinstance(item, _Cut):
+                if item.edge is None:
+                    v1, v2 = (reg.vertex(k) for k in item.keys)
+                    item.edge = edge_from_pcurve(
+                        c_here, surf, info.loc, v1, v2, c.FirstParameter(), c.LastParameter(), 1e-7
+                    )
+                seam_uses.setdefault(id(item), []).append((surf, face, c_here, rev))
+                builder.Add(wire, item.edge.Reversed() if rev else item.edge)
+            else:
+                builder.UpdateEdge(item, c_here, surf, info.loc, BRep_Tool.Tolerance_s(item))
+                builder.Range(TopoDS.Edge_s(item), piece.a, piece.b)
+                builder.Add(wire, item)
+        if np.linalg.norm(prev_end - first_start) > 1e-6:
+            raise WriteBackError("the new wire does not close in the parameter plane")
+        wire.Closed(True)
+        builder.Add(face, wire)
+        out.append(face)
+    for cut in plan.cuts:
+        uses = seam_uses.get(id(cut), [])
+        by_surf: dict[int, list] = {}
+        for surf, _face, c, rev in uses:
+            by_surf.setdefault(id(surf), []).append((surf, c, rev))
+        for items in by_surf.values():
+            surf = items[0][0]
+            if len(items) == 1:
+                builder.UpdateEdge(cut.edge, items[0][1], surf, info.loc, 1e-7)
+            else:
+                fwd = next(c for _, c, r in items if not r)
+                rev = next(c for _, c, r in items if r)
+                builder.UpdateEdge(cut.edge, fwd, rev, surf, info.loc, 1e-7)
+        builder.Range(cut.edge, cut.curve.FirstParameter(), cut.curve.LastParameter())
+        BRepLib.SameParameter_s(cut.edge, 1e-7)
+    return [TopoDS.Face_s(f.Oriented(plan.orientation)) for f in out]
+
+
+def _list(shapes) -> list:
+    out = []
+    it = iter(shapes)
+    for s in it:
+        out.append(s)
+    return out
+
+
+class _Maps:
+    def __init__(self, shape: TopoDS_Shape):
+        self.faces = _index_map(shape, TopAbs_FACE)
+        self.edges = _index_map(shape, TopAbs_EDGE)
+        self.vertices = _index_map(shape, TopAbs_VERTEX)
+        self.e2f = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, self.e2f)
+        self.v2e = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(shape, TopAbs_VERTEX, TopAbs_EDGE, self.v2e)
+
+    def edge_faces(self, edge) -> set[int]:
+        return {self.faces.FindIndex(f) - 1 for f in _list(self.e2f.FindFromKey(edge))}
+
+    def vertex_edges(self, vertex) -> set[int]:
+        return {self.edges.FindIndex(e) for e in _list(self.v2e.FindFromKey(vertex))}
+
+
+def _errors():
+    return (WriteBackError, Standard_Failure, RuntimeError, ValueError)
+
+
+def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
+    """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
+    plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
+    for idx in notes:
+        excluded.add(idx)
+    failed: dict[int, str] = {}
+    reg = Registry(maps.edges, maps.vertices, tol)
+    _register_cuts(plans, reg, mode, tol)
+    for plan in plans.values():
+        try:
+            _fit_cuts(plan, reg, tol)
+        except _errors() as exc:
+            failed[plan.index] = f"seam fit failed: {exc}"
+    if failed:
+        return None, failed
+    removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
+    keys = [k for p in plans.values() for c in p.cuts for k in c.keys]
+    used = reg.used_vertices(keys)
+    loop_edges: dict[int, TopoDS_Edge] = {}
+    owners: dict[int, set[int]] = {}
+    for plan in plans.values():
+        for loop in plan.info.loops:
+            for e in loop:
+                idx = maps.edges.FindIndex(e)
+                loop_edges[idx] = TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD))
+                owners.setdefault(idx, set()).add(plan.index)
+    pieces = {}
+    for idx, e in loop_edges.items():
+        v1, v2 = TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e)
+        drop = False
+        if v1.IsSame(v2):
+            others = maps.vertex_edges(v1) - {idx}
+            drop = maps.vertices.FindIndex(v1) not in used and others <= removed
+        try:
+            pieces[idx], _ = make_pieces(reg, e, drop)
+        except _errors() as exc:
+            for o in owners[idx]:
+                failed[o] = f"splitting a loop edge failed: {exc}"
+    if failed:
+        return None, failed
+    replace: dict[int, list[TopoDS_Face]] = {}
+    for plan in plans.values():
+        try:
+            new = _build_face(plan, reg, pieces, tol)
+            if not all(BRepCheck_Analyzer(f).IsValid() for f in new):
+                raise WriteBackError("the seamed face is not valid")
+            a0, a1 = _area(plan.info.face), sum(_area(f) for f in new)
+            if abs(a1 - a0) > 1e-7 * max(abs(a0), 1e-30):
+                raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
+            replace[plan.index + 1] = new
+        except _errors() as exc:
+            failed[plan.index] = f"write-back failed: {exc}"
+    neighbours = set()
+    for idx in pieces:
+        neighbours |= maps.edge_faces(maps.edges.FindKey(idx))
+    for g in sorted(neighbours - set(plans)):
+        face = TopoDS.Face_s(maps.faces.FindKey(g + 1))
+        try:
+            new = rebuild_face_edges(face, maps.edges, pieces)
+            if not BRepCheck_Analyzer(new).IsValid():
+                raise WriteBackError(f"neighbouring face {g} became invalid")
+            replace[g + 1] = [new]
+        except _errors() as exc:
+            for idx in pieces:
+                if g in maps.edge_faces(maps.edges.FindKey(idx)):
+                    for o in owners[idx]:
+                        failed[o] = f"write-back failed: {exc}"
+    if failed:
+        return None, failed
+    return (rebuild_shape(shape, maps.faces, replace), replace, plans), {}
+
+
+def write_seams(
+    shape: TopoDS_Shape,
+    seams: dict[int, list[np.ndarray]],
+    mode: str = "split",
+    tolerance: float | None = None,
+) -> WriteResult:
+    """Write solved seams into a shape as edges.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+        The input shape (not modified).
+    seams : dict
+        ``{face_index: [polyline, ...]}``, face indices in ``TopExp.MapShapes_s`` order,
+        each polyline an ``(n, 3)`` array running on the face from one of its two loops to
+        the other (at tessellation accuracy).
+    mode : {"split", "seam"}
+        ``split`` cuts each seamed face into four-sided patches, ``seam`` keeps one face
+        whose wire uses the seam edge twice.
+    tolerance : float, optional
+        How far the polylines may be from the surface and their ends from the loops;
+        split points closer than this are merged. Default 1e-3 of the model size.
+
+    Returns
+    -------
+    WriteResult
+        The new shape, one :class:`FaceWriteResult` per input face, and its validity.
+    """
+    if mode not in MODES:
+        raise WriteBackError(f"mode must be one of {MODES}, got {mode!r}")
+    tol = float(tolerance) if tolerance else default_tolerance(shape)
+    maps = _Maps(shape)
+    n_faces = maps.faces.Extent()
+    notes: dict[int, str] = {}
+    excluded: set[int] = set()
+    built = None
+    for _ in range(len(seams) + 2):
+        built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
+        if built is not None:
+            break
+        notes.update(failed)
+        excluded |= set(failed)
+    new_shape, replace, plans = built if built is not None else (shape, {}, {})
+    valid = BRepCheck_Analyzer(new_shape).IsValid()
+    if not valid and replace and BRepCheck_Analyzer(shape).IsValid():
+        for idx in plans:
+            notes[idx] = "write-back made the shape invalid; face kept unchanged"
+        new_shape, replace, plans = shape, {}, {}
+        valid = True
+    out_faces = _index_map(new_shape, TopAbs_FACE)
+    results = []
+    for i in range(n_faces):
+        new = replace.get(i + 1, [maps.faces.FindKey(i + 1)])
+        res = FaceWriteResult(i, i not in notes, [out_faces.FindIndex(f) - 1 for f in new])
+        res.note = notes.get(i, "" if i in seams and seams[i] else "no seam")
+        if i in plans:
+            cuts = [c for c in plans[i].cuts if c.solved]
+            res.seam_edges = [c.edge for c in cuts]
+            res.deviation = max(cut_deviation(c.edge, c.points) for c in cuts)
+        results.append(res)
+    return WriteResult(new_shape, results, valid)
+
+
+def seam_edge(face: TopoDS_Face, polyline: np.ndarray, tol: float) -> TopoDS_Edge:
+    """A seam edge on ``face``'s surface through a polyline, its ends on the face's loops.
+
+    Parameters
+    ----------
+    face : TopoDS_Face
+        A face with two loops.
+    polyline : (n, 3) ndarray
+        Points on the face, from one loop to the other.
+    tol : float
+        Allowed distance of the edge from the polyline.
+
+    Returns
+    -------
+    TopoDS_Edge
+        A new edge with a pcurve on the face's surface and a 3-D curve, starting exactly
+        on one loop and ending exactly on the other (new vertices).
+    """
+    try:
+        info = analyse_face(face)
+        poly, ea, eb = _orient_and_snap(info, polyline, tol)
+        ends = []
+        for side, (pos, t) in zip((0, 1), (ea, eb), strict=True):
+            edge = info.loops[side][pos]
+            p = BRepAdaptorPoint(edge, t)
+            ends.append((loop_uv(info, edge, t, np.zeros(2)), p))
+        curve, length, _ = fit_cut(info, poly, ends[0][0], ends[1][0], ends[0][1], ends[1][1], tol)
+        from OCP.gp import gp_Pnt
+        from OCP.TopoDS import TopoDS_Vertex
+
+        verts = []
+        for _, p in ends:
+            v = TopoDS_Vertex()
+            BRep_Builder().MakeVertex(v, gp_Pnt(*map(float, p)), 1e-7)
+            verts.append(v)
+        return edge_from_pcurve(
+            curve, info.surf, info.loc, verts[0], verts[1], curve.FirstParameter(), length, 1e-7
+        )
+    except (Standard_Failure, RuntimeError) as exc:
+        raise WriteBackError(f"seam edge failed: {exc}") from exc
+
+
+def BRepAdaptorPoint(edge: TopoDS_Edge, t: float) -> np.ndarray:  # noqa: N802
+    """Point at parameter ``t`` of an edge."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+
+    p = BRepAdaptor_Curve(edge).Value(t)
+    return np.array([p.X(), p.Y(), p.Z()])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .pipes import (
+    BENCH_FIXTURES,
     EXTRA_FIXTURES,
     FIXTURES,
     Fixture,
@@ -14,6 +15,7 @@ from .pipes import (
     line_arc_line_sweep,
     lofted_tube,
     pipe_on_plate_fillet,
+    pipe_rack,
     rmf_sweep_circle_3d_spline,
     rmf_sweep_circle_planar_spline,
     rmf_sweep_ellipse,
@@ -22,6 +24,7 @@ from .pipes import (
 )
 
 __all__ = [
+    "BENCH_FIXTURES",
     "EXTRA_FIXTURES",
     "FIXTURES",
     "Fixture",
@@ -33,6 +36,7 @@ __all__ = [
     "line_arc_line_sweep",
     "lofted_tube",
     "pipe_on_plate_fillet",
+    "pipe_rack",
     "rmf_sweep_circle_3d_spline",
     "rmf_sweep_circle_planar_spline",
     "rmf_sweep_ellipse",

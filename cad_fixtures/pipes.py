@@ -33,6 +33,8 @@ __all__ = [
     "sphere_zone",
     "rotation_minimizing_frames",
     "circumferential_angle",
+    "pipe_rack",
+    "BENCH_FIXTURES",
 ]
 
 
@@ -326,6 +328,41 @@ def sphere_zone() -> Fixture:
                    expected_pipes=1, expected_planar=2)
 
 
+def pipe_rack(n_pipes: int = 10) -> Fixture:
+    """A compound of ``n_pipes`` parallel U-shaped pipes, 5 pipe faces each (benchmarks).
+
+    Each pipe (r 2) runs up, through an elbow (R 6), across, through a second
+    elbow and down; ``n_pipes=10`` gives the 50-pipe-face benchmark model.
+    """
+    cq = _cq()
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    r, bend = 2.0, 6.0
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    axes = []
+    for k in range(n_pipes):
+        y, h, w = 8.0 * k, 20.0 + 2.0 * k, 30.0 + 3.0 * (k % 3)
+        pts = [cq.Vector(0, y, 0), cq.Vector(0, y, h), cq.Vector(bend, y, h + bend),
+               cq.Vector(w - bend, y, h + bend), cq.Vector(w, y, h), cq.Vector(w, y, 0)]
+        edges = [
+            cq.Edge.makeLine(pts[0], pts[1]),
+            cq.Edge.makeTangentArc(pts[1], cq.Vector(0, 0, 1), pts[2]),
+            cq.Edge.makeLine(pts[2], pts[3]),
+            cq.Edge.makeTangentArc(pts[3], cq.Vector(1, 0, 0), pts[4]),
+            cq.Edge.makeLine(pts[4], pts[5]),
+        ]
+        path = cq.Wire.assembleEdges(edges)
+        builder.Add(comp, _sweep(_circle_at_start(path, r), path).wrapped)
+        axes.append(_sample(edges, 30))
+    return Fixture(f"pipe_rack_{5 * n_pipes}", comp, axes, r,
+                   f"{n_pipes} separate U-shaped pipes, {5 * n_pipes} pipe faces",
+                   expected_pipes=5 * n_pipes, expected_planar=2 * n_pipes,
+                   meta={"bend_radius": bend})
+
+
 def rotation_minimizing_frames(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008).
 
@@ -412,6 +449,9 @@ FIXTURES: dict[str, Callable[[], Fixture]] = {
 EXTRA_FIXTURES: dict[str, Callable[[], Fixture]] = {
     f.__name__: f for f in (lofted_tube, sphere_zone)
 }
+
+
+BENCH_FIXTURES: dict[str, Callable[[], Fixture]] = {"pipe_rack_50": pipe_rack}
 
 
 def all_fixtures(extra: bool = True) -> list[Fixture]:

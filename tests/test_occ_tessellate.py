@@ -385,3 +385,13 @@ def test_fused_bend_native_seams_at_unrelated_angles():
         for j in range(i + 1, 3):
             d = abs(np.angle(np.exp(1j * (means[i] - means[j]))))
             assert np.degrees(d) > 20.0
+
+
+def test_pipe_rack_benchmark_model():
+    from cad_fixtures import BENCH_FIXTURES
+
+    fx = BENCH_FIXTURES["pipe_rack_50"]()
+    fms = tessellate(fx.shape)
+    roles = [r.role for r in classify_faces(fms)]
+    assert roles.count("pipe") == fx.expected_pipes == 50
+    assert roles.count("near_planar") == fx.expected_planar

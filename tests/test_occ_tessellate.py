@@ -94,6 +94,16 @@ def test_roles(name):
 
 
 @pytest.mark.parametrize("name", sorted(ALL))
+def test_evidence_is_json(name):
+    import json
+
+    _, _, roles, _ = built(name)
+    for r in roles:
+        json.dumps({"role": r.role, "evidence": r.evidence, "note": r.note})
+        assert r.note
+
+
+@pytest.mark.parametrize("name", sorted(ALL))
 def test_periodic_faces_are_annuli(name):
     fx, fms, roles, _ = built(name)
     for fm, r in zip(fms, roles, strict=True):
@@ -246,6 +256,22 @@ def test_cone_frustum_is_pipe_and_apex_cone_is_not():
     assert len(apex.loops) == 1 and apex.euler_characteristic() == 1  # apex welded to one node
 
 
+def test_surface_of_revolution_face_is_pipe():
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeRevol
+    from OCP.gp import gp_Ax1, gp_Dir, gp_Pnt
+
+    prof = cq.Edge.makeSpline([cq.Vector(3, 0, 0), cq.Vector(5, 0, 4), cq.Vector(4, 0, 8),
+                               cq.Vector(6, 0, 12)])
+    shape = BRepPrimAPI_MakeRevol(prof.wrapped, gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1))).Shape()
+    fms = tessellate(shape)  # a lone face (no solid) is fine
+    assert [f.surface_type for f in fms] == ["revolution"]
+    assert len(fms[0].loops) == 2 and fms[0].euler_characteristic() == 0
+    role = classify_faces(fms)[0]
+    assert role.role == "pipe"
+    bare = dataclasses.replace(fms[0], native_seam_edges=[], seam_nodes=[])
+    assert classify_face(bare, 20.0).evidence["tube_test"]
+
+
 def test_tube_test_without_native_seam():
     fx, fms, _, _ = built("rmf_sweep_circle_3d_spline")
     fm = next(f for f in fms if f.surface_type == "bspline")
@@ -345,6 +371,14 @@ def test_located_shape():
     for fa, fb in zip(a, b, strict=True):
         assert np.allclose(fb.vertices - fa.vertices, [100, 0, 0], atol=1e-6)
         assert len(fb.loops) == len(fa.loops)
+    # the same solid instanced twice: two sets of faces with their own global ids
+    from pipeseam.occ.io import make_compound
+
+    fms = tessellate(make_compound([base.wrapped, moved.wrapped]))
+    assert len(fms) == 6 and all(not f.warnings for f in fms)
+    assert np.allclose(fms[3].vertices - fms[0].vertices, [100, 0, 0], atol=1e-6)
+    assert not set(fms[0].node_global.tolist()) & set(fms[3].node_global.tolist())
+    assert [r.role for r in classify_faces(fms)].count("pipe") == 2
 
 
 def _densify(path: np.ndarray, n: int = 4000) -> np.ndarray:

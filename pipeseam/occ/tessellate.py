@@ -219,9 +219,10 @@ def _resolve(remap: np.ndarray) -> np.ndarray:
         remap = nxt
 
 
-def _chain_loops(tris: np.ndarray, labels: dict[tuple[int, int], int]) -> tuple[list, int]:
+def _chain_loops(tris: np.ndarray, labels: dict[tuple[int, int], int]) -> tuple[list, int, int]:
     """Boundary cycles of a triangle mesh, as lists of nodes; also the number
-    of non-manifold edges (used by more than two triangles)."""
+    of non-manifold edges (used by more than two triangles) and of chains
+    that did not close."""
     half = tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     und = np.sort(half, axis=1)
     _, inv, counts = np.unique(und, axis=0, return_inverse=True, return_counts=True)
@@ -233,6 +234,7 @@ def _chain_loops(tris: np.ndarray, labels: dict[tuple[int, int], int]) -> tuple[
         out.setdefault(int(a), []).append(int(b))
     used: set[tuple[int, int]] = set()
     cycles = []
+    n_open = 0
     for a0, b0 in bnd:
         a0, b0 = int(a0), int(b0)
         if (a0, b0) in used:
@@ -244,14 +246,15 @@ def _chain_loops(tris: np.ndarray, labels: dict[tuple[int, int], int]) -> tuple[
             cyc.append(b)
             cands = [c for c in out.get(b, []) if (b, c) not in used]
             if not cands:
-                break  # open chain: should not happen on a valid mesh
+                n_open += 1  # open chain: should not happen on a valid mesh
+                break
             lab = labels.get((min(a, b), max(a, b)), -1)
             same = [c for c in cands if labels.get((min(b, c), max(b, c)), -2) == lab]
             c = (same or cands)[0]
             used.add((b, c))
             a, b = b, c
         cycles.append(cyc)
-    return cycles, n_nonmanifold
+    return cycles, n_nonmanifold, n_open
 
 
 def _label_loop(cyc: list[int], labels: dict, starts: dict[int, set[int]]) -> LoopInfo:
@@ -389,9 +392,11 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
         dtype=np.int64,
     )
 
-    cycles, n_nonmanifold = _chain_loops(tw, labels)
+    cycles, n_nonmanifold, n_open = _chain_loops(tw, labels)
     if n_nonmanifold:
         warnings.append(f"{n_nonmanifold} non-manifold mesh edges")
+    if n_open:
+        warnings.append(f"{n_open} boundary chain(s) do not close")
     loops = [_label_loop(c, labels, starts) for c in cycles]
     for lp in loops:
         if -1 in lp.edges:

@@ -429,3 +429,23 @@ def test_pipe_rack_benchmark_model():
     roles = [r.role for r in classify_faces(fms)]
     assert roles.count("pipe") == fx.expected_pipes == 50
     assert roles.count("near_planar") == fx.expected_planar
+
+
+def test_missing_ocp_is_reported(tmp_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['OCP'] = None\n"
+        "from pipeseam.errors import MissingDependencyError\n"
+        "try:\n"
+        "    import pipeseam.occ\n"
+        "except MissingDependencyError as exc:\n"
+        "    print('missing:', exc)\n"
+    )
+    import pipeseam
+
+    root = str(__import__("pathlib").Path(pipeseam.__file__).parent.parent)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=root, timeout=60)
+    assert "missing:" in out.stdout and "pipeseam[cad]" in out.stdout, out.stderr

@@ -144,6 +144,7 @@ def solve_seam(
     init: str = "auto",
     weight: float | None = None,
     anisotropy: float = 100.0,
+    max_sweeps: int = 5,
 ) -> Seam:
     """Solve an axially aligned seam on a triangulated 2-loop pipe face.
 
@@ -167,6 +168,7 @@ def solve_seam(
         for "edge-paper"
     anisotropy : float, weight ``K`` of the along-axis derivative in the circumferential
         function ("continuous" and "edge")
+    max_sweeps : int, smoothing sweeps allowed to make the cross-field singularity-free (paper: 5)
 
     Returns
     -------
@@ -192,7 +194,7 @@ def solve_seam(
         if where[0] == 1:
             loops = loops[::-1]
     warnings: list[str] = []
-    fr = estimate_axis_field(topo, loops, init) if method != "dijkstra" else None
+    fr = estimate_axis_field(topo, loops, init, max_sweeps=max_sweeps) if method != "dijkstra" else None
     axis = fr.axis.axis if fr is not None and fr.axis is not None else None
     used = method
     if method != "dijkstra" and axis is None:

@@ -136,9 +136,7 @@ def translated(c2d: Geom2d_Curve, shift: np.ndarray) -> Geom2d_Curve:
     return c2d.Translated(gp_Vec2d(float(shift[0]), float(shift[1])))
 
 
-def piece_pcurve(
-    c2d: Geom2d_Curve, first: float, last: float, a: float, b: float
-) -> Geom2d_Curve:
+def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: float) -> Geom2d_Curve:
     """Return a pcurve valid on ``[a, b]`` for a piece of an edge whose pcurve is ``c2d``.
 
     ``c2d`` is the pcurve of a closed edge on ``[first, last]``; for ``b > last`` (a piece

@@ -114,7 +114,9 @@ class Registry:
             t, p = self.points[key[1]][key[2]]
             edge = TopoDS.Edge_s(self.edges.FindKey(key[1]))
             v = TopoDS_Vertex()
-            BRep_Builder().MakeVertex(v, gp_Pnt(*map(float, p)), max(BRep_Tool.Tolerance_s(edge), 1e-7))
+            BRep_Builder().MakeVertex(
+                v, gp_Pnt(*map(float, p)), max(BRep_Tool.Tolerance_s(edge), 1e-7)
+            )
             self._new_vertices[key] = v
         return self._new_vertices[key]
 
@@ -140,9 +142,7 @@ def _periodic_curve(curve, span: float):
     return None
 
 
-def make_pieces(
-    reg: Registry, edge: TopoDS_Edge, drop_vertex: bool
-) -> tuple[list[Piece], bool]:
+def make_pieces(reg: Registry, edge: TopoDS_Edge, drop_vertex: bool) -> tuple[list[Piece], bool]:
     """Split ``edge`` (FORWARD) at its registered points.
 
     Returns

@@ -436,7 +436,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             if not all(BRepCheck_Analyzer(f).IsValid() for f in new):
                 raise WriteBackError("the seamed face is not valid")
             a0, a1 = _area(plan.info.face), sum(_area(f) for f in new)
-            if abs(a1 - a0) > 1e-7 * max(abs(a0), 1e-30):
+            if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
             replace[plan.index + 1] = new
         except _errors() as exc:

@@ -1,0 +1,325 @@
+"""Writing solved seams back into B-rep shapes (pipeseam.occ.writeback)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+cq = pytest.importorskip("cadquery")
+
+from OCP.BRep import BRep_Tool  # noqa: E402
+from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
+from OCP.BRepCheck import BRepCheck_Analyzer  # noqa: E402
+from OCP.IFSelect import IFSelect_RetDone  # noqa: E402
+from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer  # noqa: E402
+from OCP.TopAbs import TopAbs_FACE, TopAbs_FORWARD, TopAbs_REVERSED, TopAbs_WIRE  # noqa: E402
+from OCP.TopExp import TopExp, TopExp_Explorer  # noqa: E402
+from OCP.TopoDS import TopoDS, TopoDS_Iterator  # noqa: E402
+from OCP.TopTools import TopTools_IndexedMapOfShape  # noqa: E402
+
+from pipeseam.occ._area import shape_area  # noqa: E402
+from pipeseam.occ.writeback import seam_edge, write_seams  # noqa: E402
+
+R = 2.0
+TOL = 2e-3
+RNG = np.random.default_rng(7)
+
+
+def _faces(shape):
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, m)
+    return [TopoDS.Face_s(m.FindKey(i + 1)) for i in range(m.Extent())]
+
+
+def _area(shape) -> float:
+    return shape_area(shape)
+
+
+def _noisy(points: np.ndarray, radius: float = R) -> np.ndarray:
+    return points + RNG.uniform(-1e-4 * radius, 1e-4 * radius, points.shape)
+
+
+def _kind(face) -> str:
+    return str(BRepAdaptor_Surface(face).GetType()).split("_")[-1]
+
+
+def _pipe_indices(shape) -> list[int]:
+    return [i for i, f in enumerate(_faces(shape)) if _kind(f) != "Plane"]
+
+
+def _wire_uses(face):
+    """(edge, orientation) of every edge use in the face's wires, and the wire count."""
+    uses, nwires = [], 0
+    exp = TopExp_Explorer(face.Oriented(face.Orientation()), TopAbs_WIRE)
+    while exp.More():
+        nwires += 1
+        it = TopoDS_Iterator(exp.Current())
+        while it.More():
+            uses.append(TopoDS.Edge_s(it.Value()))
+            it.Next()
+        exp.Next()
+    return uses, nwires
+
+
+# ---------------------------------------------------------------- fixtures
+
+
+def cylinder(theta0: float = 1.0, rotate_deg: float = 0.0):
+    """A cylinder (axis z, height 10) and an axial polyline at angle theta0."""
+    wp = cq.Workplane().cylinder(10.0, R)
+    shape = wp.val()
+    if rotate_deg:
+        shape = shape.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), rotate_deg)
+    z = np.linspace(-5.0, 5.0, 40)
+    th = theta0 + 0.02 * np.sin(np.pi * (z + 5) / 10)  # a slightly drifting seam
+    poly = np.c_[R * np.cos(th), R * np.sin(th), z]
+    return shape.wrapped, {0: [_noisy(poly)]}
+
+
+def torus_elbow(v0: float = 2.0):
+    """A 90 degree elbow (torus face) made by revolving a circle; a v = v0 isoline."""
+    shape = cq.Workplane("XZ").center(6.0, 0).circle(R).revolve(90, (-6.0, 0, 0), (-6.0, 1, 0))
+    shape = shape.val().wrapped
+    (idx,) = _pipe_indices(shape)
+    tor = BRepAdaptor_Surface(_faces(shape)[idx]).Torus()
+    ax = tor.Position()
+    c, x, y, zd = (
+        np.array([d.X(), d.Y(), d.Z()])
+        for d in (ax.Location(), ax.XDirection(), ax.YDirection(), ax.Direction())
+    )
+    u0, u1 = (
+        BRepAdaptor_Surface(_faces(shape)[idx]).FirstUParameter(),
+        BRepAdaptor_Surface(_faces(shape)[idx]).LastUParameter(),
+    )
+    u = np.linspace(u0, u1, 40)[:, None]
+    big, small = tor.MajorRadius(), tor.MinorRadius()
+    poly = (
+        c
+        + (big + small * math.cos(v0)) * (np.cos(u) * x + np.sin(u) * y)
+        + small * math.sin(v0) * zd
+    )
+    return shape, {idx: [_noisy(poly)]}
+
+
+def _path_points(wire: cq.Wire, theta: float, n: int = 40):
+    """Points a(s) + r (cos theta N + sin theta B) of a tube around a path in the XZ plane."""
+    b = np.array([0.0, 1.0, 0.0])
+    pts = []
+    for s in np.linspace(0.0, 1.0, n):
+        a = np.array(wire.positionAt(s).toTuple())
+        t = np.array(wire.tangentAt(s).toTuple())
+        nrm = np.cross(b, t)
+        nrm /= np.linalg.norm(nrm)
+        pts.append(a + R * (math.cos(theta) * nrm + math.sin(theta) * b))
+    return np.array(pts)
+
+
+def spline_sweep(theta: float = 0.5):
+    """A circle swept along a planar spline (B-spline pipe face)."""
+    path = cq.Workplane("XZ").spline([(0, 0), (2, 6), (5, 12)], tangents=[(0, 1), (0, 1)])
+    wire = cq.Wire.assembleEdges([path.val()])
+    shape = cq.Workplane("XY").circle(R).sweep(cq.Workplane().add(wire)).val().wrapped
+    (idx,) = _pipe_indices(shape)
+    return shape, {idx: [_noisy(_path_points(wire, theta))]}
+
+
+def line_arc_line(theta: float = 0.8):
+    """A circle swept along line, arc, line: three connected pipe faces."""
+    e1 = cq.Edge.makeLine(cq.Vector(0, 0, 0), cq.Vector(0, 0, 10))
+    e2 = cq.Edge.makeThreePointArc(
+        cq.Vector(0, 0, 10),
+        cq.Vector(8 - 8 * math.cos(math.pi / 4), 0, 10 + 8 * math.sin(math.pi / 4)),
+        cq.Vector(8, 0, 18),
+    )
+    e3 = cq.Edge.makeLine(cq.Vector(8, 0, 18), cq.Vector(18, 0, 18))
+    wire = cq.Wire.assembleEdges([e1, e2, e3])
+    shape = cq.Workplane("XY").circle(R).sweep(cq.Workplane().add(wire), transition="round")
+    shape = shape.val().wrapped
+    seams = {}
+    for idx in _pipe_indices(shape):
+        face = _faces(shape)[idx]
+        best = None
+        for edge in (e1, e2, e3):
+            w = cq.Wire.assembleEdges([edge])
+            pts = _path_points(w, theta)
+            d = cq.Face(face).distance(cq.Vertex.makeVertex(*pts[20]))
+            if best is None or d < best[0]:
+                best = (d, pts)
+        seams[idx] = [_noisy(best[1])]
+    return shape, seams
+
+
+FIXTURES = {
+    "cylinder": cylinder,
+    "cylinder_rotated": lambda: cylinder(theta0=2.5, rotate_deg=137.0),
+    "cylinder_at_native_seam": lambda: cylinder(theta0=0.0),
+    "torus": torus_elbow,
+    "spline_sweep": spline_sweep,
+    "line_arc_line": line_arc_line,
+}
+
+
+# ---------------------------------------------------------------- checks
+
+
+def _check_common(shape, seams, res):
+    assert res.valid
+    assert BRepCheck_Analyzer(res.shape).IsValid()
+    a0, a1 = _area(shape), _area(res.shape)
+    assert abs(a1 - a0) <= 1e-6 * a0
+    out = _faces(res.shape)
+    assert len(res.faces) == len(_faces(shape))
+    seen = []
+    for fr in res.faces:
+        assert fr.ok, fr.note
+        assert fr.output_faces
+        seen += fr.output_faces
+    assert sorted(seen) == list(range(len(out)))
+    for idx, polys in seams.items():
+        fr = res.faces[idx]
+        assert len(fr.seam_edges) == len(polys)
+        assert fr.deviation <= TOL
+        for edge in fr.seam_edges:
+            # the seam edge is an edge of the output faces of this input face
+            assert any(any(u.IsSame(edge) for u in _wire_uses(out[k])[0]) for k in fr.output_faces)
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(FIXTURES))
+def test_split_mode(name, tmp_path):
+    shape, seams = FIXTURES[name]()
+    res = write_seams(shape, seams, mode="split", tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    for idx in seams:
+        fr = res.faces[idx]
+        assert len(fr.output_faces) == 2
+        for k in fr.output_faces:
+            uses, nwires = _wire_uses(out[k])
+            assert nwires == 1 and len(uses) == 4, (name, k, len(uses))
+    _check_step(res.shape, tmp_path)
+
+
+@pytest.mark.parametrize("name", sorted(FIXTURES))
+def test_seam_mode(name, tmp_path):
+    shape, seams = FIXTURES[name]()
+    res = write_seams(shape, seams, mode="seam", tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    for idx in seams:
+        fr = res.faces[idx]
+        assert len(fr.output_faces) == 1
+        uses, nwires = _wire_uses(out[fr.output_faces[0]])
+        assert nwires == 1
+        (seam,) = fr.seam_edges
+        twice = [u for u in uses if u.IsSame(seam)]
+        assert len(twice) == 2
+        assert {u.Orientation() for u in twice} == {TopAbs_FORWARD, TopAbs_REVERSED}
+        others = [u for u in uses if not u.IsSame(seam)]
+        repeated = [u for u in others if sum(o.IsSame(u) for o in others) > 1]
+        assert not repeated  # the native seam is gone
+        assert len(others) == 2  # each loop split at exactly one point (the seam end)
+        ends = {TopExp.FirstVertex_s(seam), TopExp.LastVertex_s(seam)}
+        for loop in others:
+            v1, v2 = TopExp.FirstVertex_s(loop), TopExp.LastVertex_s(loop)
+            assert v1.IsSame(v2)
+            assert any(v1.IsSame(v) for v in ends)
+    _check_step(res.shape, tmp_path)
+
+
+def _check_step(shape, tmp_path):
+    path = str(tmp_path / "out.step")
+    writer = STEPControl_Writer()
+    writer.Transfer(shape, STEPControl_AsIs)
+    assert writer.Write(path) == IFSelect_RetDone
+    reader = STEPControl_Reader()
+    assert reader.ReadFile(path) == IFSelect_RetDone
+    reader.TransferRoots()
+    back = reader.OneShape()
+    assert len(_faces(back)) == len(_faces(shape))
+    assert BRepCheck_Analyzer(back).IsValid()
+
+
+def test_box_without_seams():
+    box = cq.Workplane().box(1, 2, 3).val().wrapped
+    res = write_seams(box, {}, mode="split")
+    assert res.valid and res.shape.IsSame(box)
+    assert [f.output_faces for f in res.faces] == [[i] for i in range(6)]
+    assert all(f.ok for f in res.faces)
+
+
+def test_bad_face_kept_others_seamed():
+    shape, seams = line_arc_line()
+    pipes = sorted(seams)
+    seams[pipes[1]] = [np.array([[100.0, 0, 0], [101.0, 0, 0]])]  # nowhere near the face
+    seams[0 if 0 not in pipes else max(pipes) + 1] = [np.zeros((3, 3))]  # a planar cap
+    res = write_seams(shape, seams, mode="split", tolerance=TOL)
+    assert res.valid
+    assert not res.faces[pipes[1]].ok and res.faces[pipes[1]].note
+    assert len(res.faces[pipes[1]].output_faces) == 1
+    assert res.faces[pipes[0]].ok and len(res.faces[pipes[0]].output_faces) == 2
+    assert abs(_area(res.shape) - _area(shape)) <= 1e-6 * _area(shape)
+
+
+def test_seam_edge_follows_polyline():
+    shape, seams = cylinder(theta0=0.7)
+    face = _faces(shape)[0]
+    (poly,) = seams[0]
+    edge = seam_edge(face, poly, TOL)
+    from pipeseam.occ._pcurve import edge_deviation
+
+    assert edge_deviation(edge, poly) <= TOL
+    f, l_ = BRep_Tool.Range_s(edge)
+    assert BRep_Tool.CurveOnSurface_s(edge, face, f, l_) is not None
+
+
+def test_gmsh_transfinite_quads(tmp_path):
+    gmsh = pytest.importorskip("gmsh")
+    from OCP.BRepTools import BRepTools
+
+    shape, seams = line_arc_line()
+    res = write_seams(shape, seams, mode="split", tolerance=TOL)
+    assert res.valid
+    path = str(tmp_path / "split.brep")
+    BRepTools.Write_s(res.shape, path)
+    patches = {k for i in seams for k in res.faces[i].output_faces}
+    gmsh.initialize(["", "-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.occ.importShapes(path)
+        gmsh.model.occ.synchronize()
+        surfaces = [t for _, t in gmsh.model.getEntities(2)]
+        assert len(surfaces) == len(_faces(res.shape))
+        pipe_tags = [s for s in surfaces if len(gmsh.model.getBoundary([(2, s)])) == 4]
+        assert len(pipe_tags) == len(patches)
+        # opposite sides (0-2, 1-3) need equal node counts: union the linked curves
+        group: dict[int, int] = {}
+
+        def find(c):
+            while group.setdefault(c, c) != c:
+                c = group[c]
+            return c
+
+        for s in pipe_tags:
+            curves = [abs(t) for _, t in gmsh.model.getBoundary([(2, s)], oriented=False)]
+            for a, b in ((0, 2), (1, 3)):
+                group[find(curves[a])] = find(curves[b])
+        counts: dict[int, int] = {}
+        for c in list(group):
+            n = max(4, int(round(gmsh.model.occ.getMass(1, c) / 0.6)) + 1)
+            counts[find(c)] = max(counts.get(find(c), 0), n)
+        for c in list(group):
+            gmsh.model.mesh.setTransfiniteCurve(c, counts[find(c)])
+        for s in pipe_tags:
+            gmsh.model.mesh.setTransfiniteSurface(s)
+            gmsh.model.mesh.setRecombine(2, s)
+        gmsh.model.mesh.generate(2)
+        for s in pipe_tags:
+            types, tags, _ = gmsh.model.mesh.getElements(2, s)
+            names = [gmsh.model.mesh.getElementProperties(t)[0] for t in types]
+            assert len(types) == 1 and names[0].startswith("Quadrilateral"), names
+            q = gmsh.model.mesh.getElementQualities(list(tags[0]), "minSICN")
+            assert min(q) > 0.2
+    finally:
+        gmsh.finalize()

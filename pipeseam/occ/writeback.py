@@ -174,8 +174,8 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
                 plan.polylines.append(p)
                 plan.ends.append((ea, eb))
             plans[idx] = plan
-        except (WriteBackError, Standard_Failure, RuntimeError) as exc:
-            notes[idx] = str(exc) or type(exc).__name__
+        except _errors() as exc:
+            notes[idx] = _why(exc)
     return plans
 
 
@@ -354,7 +354,10 @@ def _build_face(plan: _Plan, reg: Registry, pieces, tol: float) -> list[TopoDS_F
             else:
                 fwd = next(c for _, c, r in items if not r)
                 rev = next(c for _, c, r in items if r)
-                builder.UpdateEdge(cut.edge, fwd, rev, surf, info.loc, 1e-7)
+                if rev is fwd:  # a non-periodic face: one pcurve, the edge used twice
+                    builder.UpdateEdge(cut.edge, fwd, surf, info.loc, 1e-7)
+                else:
+                    builder.UpdateEdge(cut.edge, fwd, rev, surf, info.loc, 1e-7)
         builder.Range(cut.edge, cut.curve.FirstParameter(), cut.curve.LastParameter())
         BRepLib.SameParameter_s(cut.edge, 1e-7)
     return [TopoDS.Face_s(f.Oriented(plan.orientation)) for f in out]
@@ -386,7 +389,14 @@ class _Maps:
 
 
 def _errors():
-    return (WriteBackError, Standard_Failure, RuntimeError, ValueError)
+    # OCCT raises Standard_Failure (or RuntimeError subclasses); anything else going wrong
+    # while rebuilding one face must not abort the others either.
+    return (WriteBackError, Standard_Failure, Exception)
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc)
+    return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
 def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
@@ -401,7 +411,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
         try:
             _fit_cuts(plan, reg, tol)
         except _errors() as exc:
-            failed[plan.index] = f"seam fit failed: {exc}"
+            failed[plan.index] = f"seam fit failed: {_why(exc)}"
     if failed:
         return None, failed
     removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
@@ -426,7 +436,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             pieces[idx], _ = make_pieces(reg, e, drop)
         except _errors() as exc:
             for o in owners[idx]:
-                failed[o] = f"splitting a loop edge failed: {exc}"
+                failed[o] = f"splitting a loop edge failed: {_why(exc)}"
     if failed:
         return None, failed
     replace: dict[int, list[TopoDS_Face]] = {}
@@ -440,7 +450,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
             replace[plan.index + 1] = new
         except _errors() as exc:
-            failed[plan.index] = f"write-back failed: {exc}"
+            failed[plan.index] = f"write-back failed: {_why(exc)}"
     neighbours = set()
     for idx in pieces:
         neighbours |= maps.edge_faces(maps.edges.FindKey(idx))
@@ -455,7 +465,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             for idx in pieces:
                 if g in maps.edge_faces(maps.edges.FindKey(idx)):
                     for o in owners[idx]:
-                        failed[o] = f"write-back failed: {exc}"
+                        failed[o] = f"write-back failed: {_why(exc)}"
     if failed:
         return None, failed
     return (rebuild_shape(shape, maps.faces, replace), replace, plans), {}

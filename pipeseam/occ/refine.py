@@ -163,7 +163,7 @@ def _lattice(xmin: float, length: float, ymin: float, ymax: float, h: float) -> 
 
 
 def _periodic_delaunay(pts: np.ndarray, length: float, x0: float, polygon: np.ndarray,
-                       n_fixed: int, h: float):
+                       n_fixed: int, h: float, band: float | None):
     """A Delaunay triangulation periodic in x: the points wrapped into ``[x0, x0 + length)``,
     the triangles (indices into them) and each corner's period offset."""
     n = len(pts)
@@ -173,9 +173,16 @@ def _periodic_delaunay(pts: np.ndarray, length: float, x0: float, polygon: np.nd
     # (regular loops next to the lattice) consistently in all three copies
     jit = np.random.default_rng(0).uniform(-1.0, 1.0, base.shape) * (2e-3 * h)
     jit[:n_fixed] = 0.0  # loop nodes stay put (a loop can be a straight row)
-    shifted = np.vstack([base + jit + [k * length, 0.0] for k in (-1, 0, 1)])
-    tri = Delaunay(shifted).simplices
-    cen = np.vstack([base + [k * length, 0.0] for k in (-1, 0, 1)])[tri].mean(axis=1)
+    # the period plus a band of copies on either side (wide enough for the circumcircles
+    # of a good triangulation; the whole period when it is narrow)
+    w = length if band is None else min(length, band * h)
+    lo = np.flatnonzero(base[:, 0] >= x0 + length - w)
+    hi = np.flatnonzero(base[:, 0] < x0 + w)
+    ids = np.r_[lo, np.arange(n), hi]
+    copy = np.r_[np.full(len(lo), -1), np.zeros(n, dtype=int), np.ones(len(hi), dtype=int)]
+    shift = np.c_[copy * length, np.zeros(len(ids))]
+    tri = Delaunay(base[ids] + jit[ids] + shift).simplices
+    cen = (base[ids] + shift)[tri].mean(axis=1)
     eps = 1e-6 * length
     keep = (cen[:, 0] >= x0 - eps) & (cen[:, 0] < x0 + length + eps)
     tri, cen = tri[keep], cen[keep]
@@ -185,7 +192,7 @@ def _periodic_delaunay(pts: np.ndarray, length: float, x0: float, polygon: np.nd
     inside = np.ones(len(tri), dtype=bool)
     inside[loop_only] = _inside(cen[loop_only], polygon)
     tri = tri[inside]
-    idx, offs = tri % n, (tri // n) - 1
+    idx, offs = ids[tri], copy[tri]
     # the copies at either end of the period: keep each triangle once (key: its
     # corners sorted by index with their period offsets relative to the first)
     o = np.argsort(idx, axis=1, kind="stable")
@@ -234,8 +241,9 @@ def refine_face_mesh(
     fm: FaceMesh,
     *,
     edge_length: float | None = None,
-    relax: int = 4,
+    relax: int = 3,
     first_id: int = 0,
+    band: float | None = 8.0,
 ) -> FaceMesh:
     """A solver-quality triangulation of a welded periodic 2-loop face.
 
@@ -251,6 +259,10 @@ def refine_face_mesh(
     first_id : int
         ``node_global`` id of the first new interior node (pass one more than the
         largest id in the model, so ids stay unique).
+    band : float or None
+        Width, in edge lengths, of the band of periodic copies triangulated on either
+        side of the period (``None``: a whole period each side, slower but safe for
+        faces whose triangles are large compared with the lattice).
 
     Returns
     -------
@@ -323,10 +335,10 @@ def refine_face_mesh(
     pts = np.vstack([bnd, lat]) if len(lat) else bnd
     loops_new = [np.arange(nb[0]), nb[0] + np.arange(nb[1])]
 
-    pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx)
+    pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx, band)
     for _ in range(relax):
         pts = _relax(pts, tris, offs, n_fixed, length)
-        pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx)
+        pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx, band)
     _check_boundary(tris, loops_new)
     used = np.zeros(len(pts), dtype=bool)
     used[tris.ravel()] = True

@@ -1,0 +1,295 @@
+"""B-rep in, seams out: the whole pipeline on one shape.
+
+tessellate -> classify -> refine the pipe faces' meshes -> solve a seam per pipe
+face -> write the seams back as edges -> check the result.  This is the code
+path of the ``pipeseam seam`` command, of :func:`pipeseam.add_seams` and of the
+demo.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MeshError, SeamError, require
+from .classify import FaceRole, classify_faces
+from .errors import BRepError
+from .io import faces_of, to_topods
+from .refine import DEFAULT_ANGULAR_DEFLECTION, RefineError, min_angles_deg, refine_face_mesh
+from .tessellate import FaceMesh, model_size, tessellate
+
+require("OCP", "cad")
+
+from OCP.BRepCheck import BRepCheck_Analyzer  # noqa: E402
+from OCP.BRepGProp import BRepGProp  # noqa: E402
+from OCP.GProp import GProp_GProps  # noqa: E402
+
+__all__ = ["HOLES_NOTE", "PipelineResult", "Progress", "add_seams_to_shape", "run_pipeline"]
+
+#: Note given to pipe faces with inner loops (holes) until hole filling lands.
+HOLES_NOTE = "faces with holes are seamed in a later version"
+
+#: ``progress(stage, done, total)``: called as the stages advance; ``stage`` is one of
+#: "tessellate", "solve", "write"; during "solve" ``done`` counts the pipe faces.
+Progress = Callable[[str, int, int], None]
+
+MODES = ("split", "seam")
+METHODS = ("continuous", "edge", "edge-paper", "dijkstra")
+
+
+@dataclass
+class PipelineResult:
+    """What :func:`run_pipeline` produced.
+
+    Attributes
+    ----------
+    shape : TopoDS_Shape
+        The seamed shape (the input itself when nothing was written).
+    report : dict
+        The JSON report (see :func:`add_seams_to_shape`).
+    timings : dict
+        Seconds spent in "tessellation" (incl. refinement), "solving" and "writeback".
+    """
+
+    shape: object
+    report: dict
+    timings: dict = field(default_factory=dict)
+
+
+def _area(shape) -> float:
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props, 1e-9)
+    return props.Mass()
+
+
+def _same_area(a: object, b: object, rel: float = 1e-6) -> tuple[bool, float, float]:
+    """Whether two shapes have the same total area to ``rel``.
+
+    ``BRepGProp`` first (fast); when it differs by less than 1e-4 relative, which
+    is how far it drifts on rational B-spline sweeps, the accurate Gauss-Legendre
+    integration of the write-back's ``_area`` module decides.
+    """
+    a0, a1 = _area(a), _area(b)
+    scale = max(abs(a0), 1e-300)
+    if abs(a1 - a0) <= rel * scale:
+        return True, a0, a1
+    if abs(a1 - a0) <= 1e-4 * scale:
+        try:
+            from ._area import shape_area
+        except ImportError:  # pragma: no cover - the helper is part of the write-back
+            return False, a0, a1
+        a0, a1 = float(shape_area(a)), float(shape_area(b))
+        return abs(a1 - a0) <= rel * max(abs(a0), 1e-300), a0, a1
+    return False, a0, a1
+
+
+def _is_valid(shape) -> bool:
+    return bool(BRepCheck_Analyzer(shape).IsValid())
+
+
+def _start_vertex(fm: FaceMesh, loop: int) -> int:
+    """A start node on ``loop``: a quarter of the loop away from its first node (which is
+    where the native seam meets a one-edge loop), so the seam does not start on it."""
+    nodes = fm.loops[loop].nodes
+    return int(nodes[len(nodes) // 4])
+
+
+def _polyline_list(poly: np.ndarray) -> list[list[float]]:
+    return [[float(x) for x in p] for p in np.asarray(poly, dtype=float)]
+
+
+def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int) -> tuple:
+    """Refine and solve one pipe face; returns (polylines, method used, evidence)."""
+    from ..seam import solve_seam
+
+    ev: dict = {}
+    mesh = fm
+    t0 = time.perf_counter()
+    ev["refined"] = False
+    for opts in ({}, {"band": None}, {"band": None, "relax": 0}):
+        try:  # a narrow band or relaxation can fail on short or concave faces: retry
+            mesh = refine_face_mesh(fm, first_id=next_id, **opts)
+            ev["refined"] = True
+            break
+        except RefineError as exc:
+            ev["refine_note"] = str(exc)
+    if ev["refined"]:
+        ev.pop("refine_note", None)
+    ev["_t_refine"] = time.perf_counter() - t0
+    ang = min_angles_deg(mesh.vertices, mesh.faces)
+    ev.update({"vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
+               "min_angle_deg": round(float(ang.min()), 2) if len(ang) else 0.0})
+    ends = role.end_loops or (0, 1)
+    seam = solve_seam(mesh.vertices, mesh.faces, method=method,
+                      start=_start_vertex(mesh, ends[0]))
+    ev.update({"init": seam.init, "singularities": [int(s) for s in seam.singularities],
+               "seam_warnings": list(seam.warnings)})
+    return [np.asarray(p, dtype=float) for p in seam.polylines], seam.method, ev
+
+
+def run_pipeline(
+    shape,
+    mode: str = "split",
+    method: str = "continuous",
+    linear_deflection: float | None = None,
+    angular_deflection: float | None = None,
+    faces: Iterable[int] | None = None,
+    progress: Progress | None = None,
+    tolerance: float | None = None,
+) -> PipelineResult:
+    """:func:`add_seams_to_shape` with the time spent in each stage."""
+    from .writeback import write_seams
+
+    if mode not in MODES:
+        raise BRepError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if method not in METHODS:
+        raise BRepError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    shape = to_topods(shape)
+    n_faces = len(faces_of(shape))
+    if n_faces == 0:
+        raise BRepError("the shape has no faces")
+    selected = None if faces is None else {int(i) for i in faces}
+    timings: dict[str, float] = {}
+    report_progress = progress or (lambda stage, done, total: None)
+
+    t0 = time.perf_counter()
+    report_progress("tessellate", 0, 1)
+    ang = DEFAULT_ANGULAR_DEFLECTION if angular_deflection is None else angular_deflection
+    fms = tessellate(shape, linear_deflection, ang)
+    roles = classify_faces(fms, model_size(shape))
+    report_progress("tessellate", 1, 1)
+    t_tess = time.perf_counter() - t0
+
+    entries = []
+    for fm, role in zip(fms, roles, strict=True):
+        entries.append({"index": fm.index, "role": role.role, "loops": len(fm.loops),
+                        "method": None, "seams": [], "output_faces": [fm.index],
+                        "note": "" if role.role == "pipe" else f"not a pipe: {role.note}",
+                        "evidence": dict(role.evidence)})
+    todo = [i for i, r in enumerate(roles) if r.role == "pipe"
+            and (selected is None or i in selected)]
+    for i, r in enumerate(roles):
+        if r.role == "pipe" and i not in todo:
+            entries[i]["note"] = "pipe face not selected (faces=...)"
+    next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)),
+                      default=0)
+    seams: dict[int, list[np.ndarray]] = {}
+    t_refine = t_solve = 0.0
+    for k, i in enumerate(todo):
+        report_progress("solve", k, len(todo))
+        fm, entry = fms[i], entries[i]
+        if len(fm.loops) > 2:
+            entry["note"] = HOLES_NOTE
+            continue
+        t1 = time.perf_counter()
+        try:
+            polys, used, ev = _solve_face(fm, roles[i], method, next_id)
+            next_id += int(ev.get("vertices", 0))
+        except (MeshError, SeamError, RefineError, ValueError) as exc:
+            entry["note"] = f"seam not solved: {exc}"
+            t_solve += time.perf_counter() - t1
+            continue
+        t_ref = ev.pop("_t_refine")
+        t_refine += t_ref
+        t_solve += time.perf_counter() - t1 - t_ref
+        entry["method"] = used
+        entry["evidence"]["mesh"] = ev
+        seams[i] = polys
+    report_progress("solve", len(todo), len(todo))
+    timings["tessellation"] = t_tess + t_refine
+    timings["solving"] = t_solve
+
+    t2 = time.perf_counter()
+    report_progress("write", 0, 1)
+    out, valid, note = shape, _is_valid(shape), ""
+    if seams:
+        wr = write_seams(shape, seams, mode=mode, tolerance=tolerance)
+        for fr in wr.faces:
+            entry = entries[fr.index]
+            if fr.index in seams:
+                if fr.ok:
+                    entry["seams"] = [_polyline_list(p) for p in seams[fr.index]]
+                    entry["note"] = f"seamed ({entry['method']})"
+                    entry["evidence"].setdefault("mesh", {})["seam_deviation"] = float(
+                        fr.deviation)
+                else:
+                    entry["note"] = f"kept unchanged: {fr.note}"
+            entry["output_faces"] = list(fr.output_faces)
+        out, valid = wr.shape, bool(wr.valid)
+        area_ok, a0, a1 = _same_area(shape, out)
+        if not (valid and area_ok):
+            why = "not valid" if not valid else f"area changed from {a0:.9g} to {a1:.9g}"
+            note = f"the seamed shape was {why}; the input shape is returned unchanged"
+            out, valid = shape, _is_valid(shape)
+            for entry in entries:
+                entry["output_faces"] = [entry["index"]]
+                if entry["seams"]:
+                    entry["seams"] = []
+                    entry["note"] = "kept unchanged: the combined result was rejected"
+    n_pipes = sum(r.role == "pipe" for r in roles)
+    if n_pipes == 0:
+        note = "no pipe faces: the output equals the input"
+    elif not any(e["seams"] for e in entries) and not note:
+        note = "no seam could be written: the output equals the input"
+    report_progress("write", 1, 1)
+    timings["writeback"] = time.perf_counter() - t2
+    report = {"input": None, "output": None, "valid": bool(valid), "mode": mode,
+              "method": method, "note": note, "faces": entries}
+    return PipelineResult(out, report, timings)
+
+
+def add_seams_to_shape(
+    shape,
+    mode: str = "split",
+    method: str = "continuous",
+    linear_deflection: float | None = None,
+    angular_deflection: float | None = None,
+    faces: Iterable[int] | None = None,
+    progress: Progress | None = None,
+    tolerance: float | None = None,
+) -> tuple[object, dict]:
+    """Put an axially aligned seam on every pipe face of a shape.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape or CadQuery/build123d object
+        The model (converted with :func:`pipeseam.occ.io.to_topods`).
+    mode : {"split", "seam"}
+        ``split``: each pipe face is cut into four-sided patches along its seam;
+        ``seam``: each pipe face keeps one seam edge, the solved one (see
+        :func:`pipeseam.occ.writeback.write_seams`).
+    method : {"continuous", "edge", "edge-paper", "dijkstra"}
+        The seam method of :func:`pipeseam.solve_seam`.
+    linear_deflection, angular_deflection : float, optional
+        BRepMesh tolerances; defaults: 1e-3 of the model size, and
+        :data:`pipeseam.occ.refine.DEFAULT_ANGULAR_DEFLECTION` (about 48 nodes
+        on a circular loop).
+    faces : iterable of int, optional
+        Only seam these faces (0-based ``TopExp.MapShapes_s`` order); default all.
+    progress : callable, optional
+        ``progress(stage, done, total)``, see :data:`Progress`.
+    tolerance : float, optional
+        Write-back tolerance (seam ends to loops); default 1e-3 of the model size.
+
+    Returns
+    -------
+    new_shape : TopoDS_Shape
+        The seamed shape; always valid when the input is.
+    report : dict
+        ``{"input", "output", "valid", "mode", "method", "note", "faces": [{"index",
+        "role", "loops", "method", "seams", "output_faces", "note", "evidence"}]}``:
+        one entry per input face, ``seams`` the written polylines (model units,
+        nested lists), ``note`` why a face was not seamed.  ``input``/``output``
+        are filled in by the command line tool.
+
+    Raises
+    ------
+    BRepError
+        No faces, an unknown mode or method, or an object that is not a shape.
+    """
+    res = run_pipeline(shape, mode, method, linear_deflection, angular_deflection, faces,
+                       progress, tolerance)
+    return res.shape, res.report

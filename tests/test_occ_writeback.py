@@ -323,3 +323,101 @@ def test_gmsh_transfinite_quads(tmp_path):
             assert min(q) > 0.2
     finally:
         gmsh.finalize()
+
+
+def _tube_polyline(radius: float, theta: float, z0: float, z1: float) -> np.ndarray:
+    z = np.linspace(z0, z1, 40)
+    return _noisy(np.c_[radius * np.cos(theta + 0 * z), radius * np.sin(theta + 0 * z), z])
+
+
+def _cylinder_faces(shape, radius=None):
+    out = []
+    for i, f in enumerate(_faces(shape)):
+        a = BRepAdaptor_Surface(f)
+        if _kind(f) == "Cylinder" and (
+            radius is None or abs(a.Cylinder().Radius() - radius) < 1e-9
+        ):
+            out.append(i)
+    return out
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_located_shape(mode):
+    shape, seams = cylinder(1.0)
+    loc = cq.Location(cq.Vector(1, 2, 3), cq.Vector(1, 0, 0), 30)
+    moved = cq.Shape.cast(shape).moved(loc).wrapped
+    trsf = loc.wrapped.Transformation()
+    from OCP.gp import gp_Pnt
+
+    def tr(p):
+        q = gp_Pnt(*map(float, p)).Transformed(trsf)
+        return (q.X(), q.Y(), q.Z())
+
+    seams = {0: [np.array([tr(p) for p in seams[0][0]])]}
+    res = write_seams(moved, seams, mode=mode, tolerance=TOL)
+    _check_common(moved, seams, res)
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_hollow_pipe_inner_and_outer(mode):
+    shape = cq.Workplane().circle(2).circle(1).extrude(10).val().wrapped
+    seams = {}
+    for i in _cylinder_faces(shape):
+        radius = BRepAdaptor_Surface(_faces(shape)[i]).Cylinder().Radius()
+        seams[i] = [_tube_polyline(radius, 0.3, 0.0, 10.0)]
+    assert len(seams) == 2
+    res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    for i in seams:
+        assert len(res.faces[i].output_faces) == (2 if mode == "split" else 1)
+        assert all(len(_wire_uses(out[k])[0]) == 4 for k in res.faces[i].output_faces)
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_pipe_with_radial_hole(mode, tmp_path):
+    shape = cq.Workplane().cylinder(10, R).cut(cq.Workplane("XZ").circle(0.5).extrude(-5))
+    shape = shape.val().wrapped
+    (idx,) = _cylinder_faces(shape, R)
+    seams = {idx: [_tube_polyline(R, 3.5, -5.0, 5.0)]}
+    res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    wires = sorted(_wire_uses(out[k])[1] for k in res.faces[idx].output_faces)
+    assert wires == ([1, 2] if mode == "split" else [2])  # the hole is kept in one patch
+    _check_step(res.shape, tmp_path)
+    # a seam through the hole cannot be written: the face is kept, the shape stays valid
+    seams = {idx: [_tube_polyline(R, math.pi / 2, -5.0, 5.0)]}
+    res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+    assert res.valid and not res.faces[idx].ok and res.faces[idx].note
+    assert res.shape.IsSame(shape) or len(_faces(res.shape)) == len(_faces(shape))
+
+
+def test_two_seams_split_into_two_patches():
+    shape, s1 = cylinder(1.0)
+    _, s2 = cylinder(3.5)
+    seams = {0: s1[0] + s2[0]}
+    res = write_seams(shape, seams, mode="split", tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    assert len(res.faces[0].output_faces) == 2
+    assert all(len(_wire_uses(out[k])[0]) == 4 for k in res.faces[0].output_faces)
+    res = write_seams(shape, seams, mode="seam", tolerance=TOL)
+    assert res.valid and not res.faces[0].ok  # seam mode takes one seam per face
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_bare_face_and_reversed_polyline(mode):
+    shape, seams = cylinder(1.0)
+    face = _faces(shape)[0]
+    res = write_seams(face, {0: [seams[0][0][::-1]]}, mode=mode, tolerance=TOL)
+    assert res.valid
+    assert res.faces[0].ok and res.faces[0].deviation <= TOL
+    assert abs(_area(res.shape) - _area(face)) <= 1e-6 * _area(face)
+
+
+def test_connected_seams_that_do_not_meet():
+    shape, seams = line_arc_line(0.8)
+    _, other = line_arc_line(1.2)
+    pipes = sorted(seams)
+    seams[pipes[1]] = other[pipes[1]]
+    for mode in ("split", "seam"):
+        res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+        _check_common(shape, seams, res)

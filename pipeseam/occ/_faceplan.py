@@ -54,6 +54,8 @@ class FaceInfo:
         The native seam edge (periodic faces).
     period : ndarray (2,)
         Shift of the native seam's second use relative to its first; zero if none.
+    holes : list of list of TopoDS_Edge
+        Further (inner) wires of a periodic face, carried over to the patch they lie in.
     """
 
     face: TopoDS_Face
@@ -63,6 +65,7 @@ class FaceInfo:
     loops: list[list[TopoDS_Edge]]
     seam: TopoDS_Edge | None
     period: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    holes: list[list[TopoDS_Edge]] = field(default_factory=list)
 
     @property
     def periodic(self) -> bool:
@@ -100,16 +103,22 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
     while exp.More():
         wires.append(_wire_edges(exp.Current(), face))
         exp.Next()
-    if len(wires) == 1:
-        edges = wires[0]
-        seam_pos = [
+
+    def repeated(edges):
+        return [
             i
             for i, e in enumerate(edges)
             if any(j != i and edges[j].IsSame(e) for j in range(len(edges)))
         ]
+
+    with_seam = [w for w in wires if repeated(w)]
+    if len(with_seam) == 1:
+        edges = with_seam[0]
+        holes = [w for w in wires if w is not edges]
+        seam_pos = repeated(edges)
         if len(seam_pos) != 2:
             raise WriteBackError(
-                f"face has one wire with {len(seam_pos)} repeated edges; not a pipe annulus"
+                f"face has a wire with {len(seam_pos)} repeated edges; not a pipe annulus"
             )
         i, j = seam_pos
         seam = edges[i]
@@ -127,11 +136,12 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
             raise WriteBackError("native seam's pcurves are not one period apart")
         period = np.zeros(2)
         period[k] = per
-        return FaceInfo(face, surf, loc, gsurf, loops, TopoDS.Edge_s(seam), period)
-    if len(wires) == 2:
+        return FaceInfo(face, surf, loc, gsurf, loops, TopoDS.Edge_s(seam), period, holes)
+    if len(wires) == 2 and not with_seam:
         return FaceInfo(face, surf, loc, gsurf, wires, None)
     raise WriteBackError(
-        f"face has {len(wires)} wires; faces with inner loops are not supported yet"
+        f"face has {len(wires)} wires and no single native seam; "
+        "only periodic faces may have inner loops"
     )
 
 

@@ -127,6 +127,7 @@ class _Cut:
     solved: bool
     points: np.ndarray | None = None
     edge: TopoDS_Edge | None = None
+    vertices: tuple = ()
 
 
 @dataclass
@@ -278,74 +279,137 @@ def _loop_position(expanded: list[TopoDS_Edge], vertex) -> int:
     raise WriteBackError("cut end vertex not found on its loop")
 
 
+def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple]:
+    """Chain wire elements in the parameter plane, shifting each by whole periods.
+
+    Returns ``(item, rev, curve, piece, start_uv, end_uv)`` per element, the curve
+    translated into place; raises if the chain is broken or does not close.
+    """
+    out, prev_end = [], None
+    for item, rev in elements:
+        if isinstance(item, _Cut):
+            c, piece = item.curve, None
+            a, b = uv_of(c, c.FirstParameter()), uv_of(c, c.LastParameter())
+            s_uv, e_uv = (b, a) if rev else (a, b)
+        else:
+            piece, c = next(pc for pc in native_pc if pc[0].edge.IsSame(item))
+            a, b = uv_of(c, piece.a), uv_of(c, piece.b)
+            s_uv, e_uv = (a, b) if item.Orientation() == TopAbs_FORWARD else (b, a)
+        shift = shift0 if prev_end is None else nearest_shift(info, prev_end - s_uv)
+        if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6:
+            raise WriteBackError("the new wire does not connect in the parameter plane")
+        prev_end = e_uv + shift
+        out.append((item, rev, translated(c, shift), piece, s_uv + shift, e_uv + shift))
+    if np.linalg.norm(out[-1][5] - out[0][4]) > 1e-6:
+        raise WriteBackError("the new wire does not close in the parameter plane")
+    return out
+
+
+def _polygon(chain) -> np.ndarray:
+    pts = []
+    for item, rev, c, piece, _, _ in chain:
+        a, b = (c.FirstParameter(), c.LastParameter()) if piece is None else (piece.a, piece.b)
+        ts = np.linspace(a, b, 17)
+        if rev or (piece is not None and item.Orientation() != TopAbs_FORWARD):
+            ts = ts[::-1]
+        pts += [uv_of(c, t) for t in ts[:-1]]
+    return np.array(pts)
+
+
+def _inside(poly: np.ndarray, p: np.ndarray) -> bool:
+    x, y = poly[:, 0], poly[:, 1]
+    x2, y2 = np.roll(x, -1), np.roll(y, -1)
+    cross = (y > p[1]) != (y2 > p[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = x + (p[1] - y) * (x2 - x) / (y2 - y)
+    return bool(np.count_nonzero(cross & (p[0] < xs)) % 2)
+
+
+def _add_wire(builder, face, surf, info: FaceInfo, chain, seam_uses) -> None:
+    wire = TopoDS_Wire()
+    builder.MakeWire(wire)
+    for item, rev, c_here, piece, _, _ in chain:
+        if isinstance(item, _Cut):
+            if item.edge is None:
+                v1, v2 = (reg_vertex(item, k) for k in (0, 1))
+                item.edge = edge_from_pcurve(
+                    c_here,
+                    surf,
+                    info.loc,
+                    v1,
+                    v2,
+                    c_here.FirstParameter(),
+                    c_here.LastParameter(),
+                    1e-7,
+                )
+            seam_uses.setdefault(id(item), []).append((surf, c_here, rev))
+            builder.Add(wire, item.edge.Reversed() if rev else item.edge)
+        else:
+            builder.UpdateEdge(item, c_here, surf, info.loc, BRep_Tool.Tolerance_s(item))
+            builder.Range(TopoDS.Edge_s(item), piece.a, piece.b)
+            builder.Add(wire, item)
+    wire.Closed(True)
+    builder.Add(face, wire)
+
+
+def reg_vertex(cut: _Cut, side: int):
+    """The vertex of a cut's end (set by :func:`_build_face`)."""
+    return cut.vertices[side]
+
+
 def _build_face(plan: _Plan, reg: Registry, pieces, tol: float) -> list[TopoDS_Face]:
     info = plan.info
     builder = BRep_Builder()
     face_tol = BRep_Tool.Tolerance_s(info.face)
     exp = [_expanded_loop(loop, reg, pieces) for loop in info.loops]
     verts = [(reg.vertex(c.keys[0]), reg.vertex(c.keys[1])) for c in plan.cuts]
+    for cut, v in zip(plan.cuts, verts, strict=True):
+        cut.vertices = v
     order = sorted(range(len(plan.cuts)), key=lambda i: _loop_position(exp[0], verts[i][0]))
     start = order.index(0)
     order = order[start:] + order[:start]  # the solved seam first
     native_pc = []
-    for loop in info.loops:
+    for loop in info.loops + info.holes:
         for e in loop:
             idx = reg.edges.FindIndex(e)
             native_pc += list(
                 zip(pieces[idx], add_piece_pcurves(pieces[idx], e, info.face), strict=True)
             )
-    out, nk = [], len(order)
+    out, chains, nk = [], [], len(order)
     seam_uses: dict[int, list] = {}
     for n, i in enumerate(order):
         j = order[(n + 1) % nk]
-        surf = info.surf.Copy()
-        face = TopoDS_Face()
-        builder.MakeFace(face, surf, info.loc, face_tol)
         elements = [(plan.cuts[i], True)]
         elements += [(e, False) for e in _segment(exp[0], verts[i][0], verts[j][0])]
         elements.append((plan.cuts[j], False))
         elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
-        wire = TopoDS_Wire()
-        builder.MakeWire(wire)
-        prev_end, first_start = None, None
-        for item, rev in elements:
-            if isinstance(item, _Cut):
-                c = item.curve
-                a, b = uv_of(c, c.FirstParameter()), uv_of(c, c.LastParameter())
-                s_uv, e_uv = (b, a) if rev else (a, b)
-            else:
-                piece, c = next(pc for pc in native_pc if pc[0].edge.IsSame(item))
-                a, b = uv_of(c, piece.a), uv_of(c, piece.b)
-                fwd = item.Orientation() == TopAbs_FORWARD
-                s_uv, e_uv = (a, b) if fwd else (b, a)
-            shift = np.zeros(2) if prev_end is None else nearest_shift(info, prev_end - s_uv)
-            if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6:
-                raise WriteBackError("the new wire does not close in the parameter plane")
-            if first_start is None:
-                first_start = s_uv
-            prev_end = e_uv + shift
-            c_here = translated(c, shift)
-            if isinstance(item, _Cut):
-                if item.edge is None:
-                    v1, v2 = (reg.vertex(k) for k in item.keys)
-                    item.edge = edge_from_pcurve(
-                        c_here, surf, info.loc, v1, v2, c.FirstParameter(), c.LastParameter(), 1e-7
-                    )
-                seam_uses.setdefault(id(item), []).append((surf, face, c_here, rev))
-                builder.Add(wire, item.edge.Reversed() if rev else item.edge)
-            else:
-                builder.UpdateEdge(item, c_here, surf, info.loc, BRep_Tool.Tolerance_s(item))
-                builder.Range(TopoDS.Edge_s(item), piece.a, piece.b)
-                builder.Add(wire, item)
-        if np.linalg.norm(prev_end - first_start) > 1e-6:
-            raise WriteBackError("the new wire does not close in the parameter plane")
-        wire.Closed(True)
-        builder.Add(face, wire)
+        chains.append(_walk(info, elements, native_pc, np.zeros(2)))
+    polygons = [_polygon(ch) for ch in chains]
+    holes_of: list[list] = [[] for _ in chains]
+    for hole in info.holes:
+        elements = [(e, False) for e in _expanded_loop(hole, reg, pieces)]
+        probe = _walk(info, elements, native_pc, np.zeros(2))
+        p0 = probe[0][4]
+        for k, poly in enumerate(polygons):
+            shift = next(
+                (m * info.period for m in (0, -1, 1, -2, 2) if _inside(poly, p0 + m * info.period)),
+                None,
+            )
+            if shift is not None:
+                holes_of[k].append(_walk(info, elements, native_pc, shift))
+                break
+        else:
+            raise WriteBackError("an inner loop lies on a seam (the seam crosses a hole)")
+    for chain, holes in zip(chains, holes_of, strict=True):
+        surf = info.surf.Copy()
+        face = TopoDS_Face()
+        builder.MakeFace(face, surf, info.loc, face_tol)
+        for ch in [chain, *holes]:
+            _add_wire(builder, face, surf, info, ch, seam_uses)
         out.append(face)
     for cut in plan.cuts:
-        uses = seam_uses.get(id(cut), [])
         by_surf: dict[int, list] = {}
-        for surf, _face, c, rev in uses:
+        for surf, c, rev in seam_uses.get(id(cut), []):
             by_surf.setdefault(id(surf), []).append((surf, c, rev))
         for items in by_surf.values():
             surf = items[0][0]
@@ -420,7 +484,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     loop_edges: dict[int, TopoDS_Edge] = {}
     owners: dict[int, set[int]] = {}
     for plan in plans.values():
-        for loop in plan.info.loops:
+        for loop in plan.info.loops + plan.info.holes:
             for e in loop:
                 idx = maps.edges.FindIndex(e)
                 loop_edges[idx] = TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD))

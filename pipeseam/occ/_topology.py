@@ -265,8 +265,6 @@ def rebuild_shape(
 ) -> TopoDS_Shape:
     """``shape`` with faces replaced (index -> new faces); untouched sub-shapes are reused."""
     new, _ = _rebuild(shape, faces, replace)
-    if new.ShapeType() == TopAbs_FACE and isinstance(new, list):  # pragma: no cover
-        return new
     return new
 
 

@@ -23,15 +23,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
-from OCP.BRepLib import BRepLib
+from OCP.gp import gp_Pnt
 from OCP.GProp import GProp_GProps
 from OCP.Standard import Standard_Failure
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_VERTEX
 from OCP.TopExp import TopExp
-from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Wire
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 from ._faceplan import (
@@ -42,16 +43,14 @@ from ._faceplan import (
     fit_cut,
     loop_point_at,
     loop_uv,
-    nearest_shift,
     offset_cut,
     snap_to_loop,
 )
-from ._pcurve import edge_from_pcurve, fit_pcurve, translated, uv_of
+from ._patches import Cut, Plan, build_face
+from ._pcurve import edge_from_pcurve, fit_pcurve, uv_of
 from ._topology import (
     Registry,
-    add_piece_pcurves,
     make_pieces,
-    oriented_pieces,
     rebuild_face_edges,
     rebuild_shape,
 )
@@ -119,27 +118,6 @@ def default_tolerance(shape: TopoDS_Shape) -> float:
     return 1e-3 * float(np.sqrt(box.SquareExtent()))
 
 
-@dataclass
-class _Cut:
-    curve: object  # Geom2d curve, native parameters of the face, loop a -> loop b
-    length: float
-    keys: tuple  # point keys at loop a and loop b
-    solved: bool
-    points: np.ndarray | None = None
-    edge: TopoDS_Edge | None = None
-    vertices: tuple = ()
-
-
-@dataclass
-class _Plan:
-    index: int
-    info: FaceInfo
-    polylines: list[np.ndarray]
-    ends: list[tuple] = field(default_factory=list)  # per polyline: ((pos_a, t_a), (pos_b, t_b))
-    cuts: list[_Cut] = field(default_factory=list)
-    orientation: object = TopAbs_FORWARD
-
-
 def _orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
     poly = np.asarray(poly, dtype=float)
     if poly.ndim != 2 or poly.shape[1] != 3 or len(poly) < 2:
@@ -168,7 +146,7 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
             info = analyse_face(TopoDS.Face_s(faces.FindKey(idx + 1)))
             if mode == "seam" and len(polys) != 1:
                 raise WriteBackError(f"seam mode takes one seam per face, got {len(polys)}")
-            plan = _Plan(idx, info, [])
+            plan = Plan(idx, info, [])
             plan.orientation = faces.FindKey(idx + 1).Orientation()
             for poly in polys:
                 p, ea, eb = _orient_and_snap(info, poly, tol)
@@ -180,13 +158,13 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
     return plans
 
 
-def _register_cuts(plans: dict[int, _Plan], reg: Registry, mode: str, tol: float):
+def _register_cuts(plans: dict[int, Plan], reg: Registry, mode: str, tol: float):
     for plan in plans.values():
         loops = plan.info.loops
         for poly, (ea, eb) in zip(plan.polylines, plan.ends, strict=True):
             ka = reg.add(loops[0][ea[0]], ea[1])
             kb = reg.add(loops[1][eb[0]], eb[1])
-            plan.cuts.append(_Cut(None, 0.0, (ka, kb), True, poly))
+            plan.cuts.append(Cut(None, 0.0, (ka, kb), True, poly))
     if mode != "split":
         return
     for plan in plans.values():
@@ -198,7 +176,7 @@ def _register_cuts(plans: dict[int, _Plan], reg: Registry, mode: str, tol: float
             pos, t = _key_on_loop(reg, loops[side], plan.cuts[0].keys[side])
             opos, ot = loop_point_at(loops[side], pos, t, 0.5)
             keys.append(reg.add(loops[side][opos], ot))
-        plan.cuts.append(_Cut(None, 0.0, tuple(keys), False))
+        plan.cuts.append(Cut(None, 0.0, tuple(keys), False))
 
 
 def _key_on_loop(reg: Registry, loop: list[TopoDS_Edge], key: tuple) -> tuple[int, float]:
@@ -219,7 +197,7 @@ def _point(reg: Registry, key: tuple) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()])
 
 
-def _fit_cuts(plan: _Plan, reg: Registry, tol: float):
+def _fit_cuts(plan: Plan, reg: Registry, tol: float):
     info = plan.info
     for cut in plan.cuts:
         if not cut.solved:
@@ -249,190 +227,13 @@ def _fit_cuts(plan: _Plan, reg: Registry, tol: float):
         cut.length = cut.curve.LastParameter()
 
 
-def _expanded_loop(loop, reg, pieces):
-    out = []
-    for e in loop:
-        out.extend(oriented_pieces(pieces[reg.edges.FindIndex(e)], e))
-    return out
-
-
-def _segment(expanded: list[TopoDS_Edge], start, end) -> list[TopoDS_Edge]:
-    n = len(expanded)
-    i0 = next(
-        (i for i, e in enumerate(expanded) if TopExp.FirstVertex_s(e, True).IsSame(start)), None
-    )
-    if i0 is None:
-        raise WriteBackError("cut end vertex not found on its loop")
-    out = []
-    for k in range(n):
-        e = expanded[(i0 + k) % n]
-        out.append(e)
-        if TopExp.LastVertex_s(e, True).IsSame(end):
-            return out
-    raise WriteBackError("loop does not reach the next cut")
-
-
-def _loop_position(expanded: list[TopoDS_Edge], vertex) -> int:
-    for i, e in enumerate(expanded):
-        if TopExp.FirstVertex_s(e, True).IsSame(vertex):
-            return i
-    raise WriteBackError("cut end vertex not found on its loop")
-
-
-def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple]:
-    """Chain wire elements in the parameter plane, shifting each by whole periods.
-
-    Returns ``(item, rev, curve, piece, start_uv, end_uv)`` per element, the curve
-    translated into place; raises if the chain is broken or does not close.
-    """
-    out, prev_end = [], None
-    for item, rev in elements:
-        if isinstance(item, _Cut):
-            c, piece = item.curve, None
-            a, b = uv_of(c, c.FirstParameter()), uv_of(c, c.LastParameter())
-            s_uv, e_uv = (b, a) if rev else (a, b)
-        else:
-            piece, c = next(pc for pc in native_pc if pc[0].edge.IsSame(item))
-            a, b = uv_of(c, piece.a), uv_of(c, piece.b)
-            s_uv, e_uv = (a, b) if item.Orientation() == TopAbs_FORWARD else (b, a)
-        shift = shift0 if prev_end is None else nearest_shift(info, prev_end - s_uv)
-        if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6:
-            raise WriteBackError("the new wire does not connect in the parameter plane")
-        prev_end = e_uv + shift
-        out.append((item, rev, translated(c, shift), piece, s_uv + shift, e_uv + shift))
-    if np.linalg.norm(out[-1][5] - out[0][4]) > 1e-6:
-        raise WriteBackError("the new wire does not close in the parameter plane")
-    return out
-
-
-def _polygon(chain) -> np.ndarray:
-    pts = []
-    for item, rev, c, piece, _, _ in chain:
-        a, b = (c.FirstParameter(), c.LastParameter()) if piece is None else (piece.a, piece.b)
-        ts = np.linspace(a, b, 17)
-        if rev or (piece is not None and item.Orientation() != TopAbs_FORWARD):
-            ts = ts[::-1]
-        pts += [uv_of(c, t) for t in ts[:-1]]
-    return np.array(pts)
-
-
-def _inside(poly: np.ndarray, p: np.ndarray) -> bool:
-    x, y = poly[:, 0], poly[:, 1]
-    x2, y2 = np.roll(x, -1), np.roll(y, -1)
-    cross = (y > p[1]) != (y2 > p[1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = x + (p[1] - y) * (x2 - x) / (y2 - y)
-    return bool(np.count_nonzero(cross & (p[0] < xs)) % 2)
-
-
-def _add_wire(builder, face, surf, info: FaceInfo, chain, seam_uses) -> None:
-    wire = TopoDS_Wire()
-    builder.MakeWire(wire)
-    for item, rev, c_here, piece, _, _ in chain:
-        if isinstance(item, _Cut):
-            if item.edge is None:
-                v1, v2 = (reg_vertex(item, k) for k in (0, 1))
-                item.edge = edge_from_pcurve(
-                    c_here,
-                    surf,
-                    info.loc,
-                    v1,
-                    v2,
-                    c_here.FirstParameter(),
-                    c_here.LastParameter(),
-                    1e-7,
-                )
-            seam_uses.setdefault(id(item), []).append((surf, c_here, rev))
-            builder.Add(wire, item.edge.Reversed() if rev else item.edge)
-        else:
-            builder.UpdateEdge(item, c_here, surf, info.loc, BRep_Tool.Tolerance_s(item))
-            builder.Range(TopoDS.Edge_s(item), piece.a, piece.b)
-            builder.Add(wire, item)
-    wire.Closed(True)
-    builder.Add(face, wire)
-
-
-def reg_vertex(cut: _Cut, side: int):
-    """The vertex of a cut's end (set by :func:`_build_face`)."""
-    return cut.vertices[side]
-
-
-def _build_face(plan: _Plan, reg: Registry, pieces, tol: float) -> list[TopoDS_Face]:
-    info = plan.info
-    builder = BRep_Builder()
-    face_tol = BRep_Tool.Tolerance_s(info.face)
-    exp = [_expanded_loop(loop, reg, pieces) for loop in info.loops]
-    verts = [(reg.vertex(c.keys[0]), reg.vertex(c.keys[1])) for c in plan.cuts]
-    for cut, v in zip(plan.cuts, verts, strict=True):
-        cut.vertices = v
-    order = sorted(range(len(plan.cuts)), key=lambda i: _loop_position(exp[0], verts[i][0]))
-    start = order.index(0)
-    order = order[start:] + order[:start]  # the solved seam first
-    native_pc = []
-    for loop in info.loops + info.holes:
-        for e in loop:
-            idx = reg.edges.FindIndex(e)
-            native_pc += list(
-                zip(pieces[idx], add_piece_pcurves(pieces[idx], e, info.face), strict=True)
-            )
-    out, chains, nk = [], [], len(order)
-    seam_uses: dict[int, list] = {}
-    for n, i in enumerate(order):
-        j = order[(n + 1) % nk]
-        elements = [(plan.cuts[i], True)]
-        elements += [(e, False) for e in _segment(exp[0], verts[i][0], verts[j][0])]
-        elements.append((plan.cuts[j], False))
-        elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
-        chains.append(_walk(info, elements, native_pc, np.zeros(2)))
-    polygons = [_polygon(ch) for ch in chains]
-    holes_of: list[list] = [[] for _ in chains]
-    for hole in info.holes:
-        elements = [(e, False) for e in _expanded_loop(hole, reg, pieces)]
-        probe = _walk(info, elements, native_pc, np.zeros(2))
-        p0 = probe[0][4]
-        for k, poly in enumerate(polygons):
-            shift = next(
-                (m * info.period for m in (0, -1, 1, -2, 2) if _inside(poly, p0 + m * info.period)),
-                None,
-            )
-            if shift is not None:
-                holes_of[k].append(_walk(info, elements, native_pc, shift))
-                break
-        else:
-            raise WriteBackError("an inner loop lies on a seam (the seam crosses a hole)")
-    for chain, holes in zip(chains, holes_of, strict=True):
-        surf = info.surf.Copy()
-        face = TopoDS_Face()
-        builder.MakeFace(face, surf, info.loc, face_tol)
-        for ch in [chain, *holes]:
-            _add_wire(builder, face, surf, info, ch, seam_uses)
-        out.append(face)
-    for cut in plan.cuts:
-        by_surf: dict[int, list] = {}
-        for surf, c, rev in seam_uses.get(id(cut), []):
-            by_surf.setdefault(id(surf), []).append((surf, c, rev))
-        for items in by_surf.values():
-            surf = items[0][0]
-            if len(items) == 1:
-                builder.UpdateEdge(cut.edge, items[0][1], surf, info.loc, 1e-7)
-            else:
-                fwd = next(c for _, c, r in items if not r)
-                rev = next(c for _, c, r in items if r)
-                if rev is fwd:  # a non-periodic face: one pcurve, the edge used twice
-                    builder.UpdateEdge(cut.edge, fwd, surf, info.loc, 1e-7)
-                else:
-                    builder.UpdateEdge(cut.edge, fwd, rev, surf, info.loc, 1e-7)
-        builder.Range(cut.edge, cut.curve.FirstParameter(), cut.curve.LastParameter())
-        BRepLib.SameParameter_s(cut.edge, 1e-7)
-    return [TopoDS.Face_s(f.Oriented(plan.orientation)) for f in out]
-
-
 def _list(shapes) -> list:
-    out = []
-    it = iter(shapes)
-    for s in it:
-        out.append(s)
-    return out
+    return list(iter(shapes))
+
+
+def _edge_point(edge: TopoDS_Edge, t: float) -> np.ndarray:
+    p = BRepAdaptor_Curve(edge).Value(t)
+    return np.array([p.X(), p.Y(), p.Z()])
 
 
 class _Maps:
@@ -506,7 +307,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     replace: dict[int, list[TopoDS_Face]] = {}
     for plan in plans.values():
         try:
-            new = _build_face(plan, reg, pieces, tol)
+            new = build_face(plan, reg, pieces)
             if not all(BRepCheck_Analyzer(f).IsValid() for f in new):
                 raise WriteBackError("the seamed face is not valid")
             a0, a1 = _area(plan.info.face), sum(_area(f) for f in new)
@@ -532,7 +333,11 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
                         failed[o] = f"write-back failed: {_why(exc)}"
     if failed:
         return None, failed
-    return (rebuild_shape(shape, maps.faces, replace), replace, plans), {}
+    try:
+        new_shape = rebuild_shape(shape, maps.faces, replace)
+    except _errors() as exc:
+        return None, {i: f"rebuilding the shape failed: {_why(exc)}" for i in plans}
+    return (new_shape, replace, plans), {}
 
 
 def write_seams(
@@ -622,12 +427,9 @@ def seam_edge(face: TopoDS_Face, polyline: np.ndarray, tol: float) -> TopoDS_Edg
         ends = []
         for side, (pos, t) in zip((0, 1), (ea, eb), strict=True):
             edge = info.loops[side][pos]
-            p = BRepAdaptorPoint(edge, t)
+            p = _edge_point(edge, t)
             ends.append((loop_uv(info, edge, t, np.zeros(2)), p))
         curve, length, _ = fit_cut(info, poly, ends[0][0], ends[1][0], ends[0][1], ends[1][1], tol)
-        from OCP.gp import gp_Pnt
-        from OCP.TopoDS import TopoDS_Vertex
-
         verts = []
         for _, p in ends:
             v = TopoDS_Vertex()
@@ -638,11 +440,3 @@ def seam_edge(face: TopoDS_Face, polyline: np.ndarray, tol: float) -> TopoDS_Edg
         )
     except (Standard_Failure, RuntimeError) as exc:
         raise WriteBackError(f"seam edge failed: {exc}") from exc
-
-
-def BRepAdaptorPoint(edge: TopoDS_Edge, t: float) -> np.ndarray:  # noqa: N802
-    """Point at parameter ``t`` of an edge."""
-    from OCP.BRepAdaptor import BRepAdaptor_Curve
-
-    p = BRepAdaptor_Curve(edge).Value(t)
-    return np.array([p.X(), p.Y(), p.Z()])

@@ -14,14 +14,25 @@ from pipeseam.mesh_topology import MeshTopology, validate_mesh
 from pipeseam.seam import Seam, estimate_axis_field, solve_seam
 
 __all__ = [
+    "BRepResult",
     "MeshError",
     "MeshTopology",
     "MissingDependencyError",
     "PipeseamError",
     "Seam",
     "SeamError",
+    "add_seams",
     "estimate_axis_field",
     "solve_seam",
     "validate_mesh",
 ]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``add_seams`` and ``BRepResult`` load the B-rep front end (OCP) on first use."""
+    if name in ("add_seams", "BRepResult"):
+        from pipeseam import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'pipeseam' has no attribute {name!r}")

@@ -160,7 +160,7 @@ def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
     return shape
 
 
-def write_shape(shape: Any, path: str | os.PathLike) -> Path:
+def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> Path:
     """Write a shape to STEP or BREP, chosen by the file's extension.
 
     Parameters
@@ -169,6 +169,8 @@ def write_shape(shape: Any, path: str | os.PathLike) -> Path:
         What to write (converted with :func:`to_topods`).
     path : str or path-like
         Target file; ``.step``/``.stp`` or ``.brep``/``.brp``.
+    quiet : bool
+        Silence the statistics OCCT's STEP writer prints on stdout.
 
     Returns
     -------
@@ -188,9 +190,13 @@ def write_shape(shape: Any, path: str | os.PathLike) -> Path:
         raise BRepError(f"{path}: the directory {parent} does not exist")
     if kind == "step":
         writer = STEPControl_Writer()
-        if writer.Transfer(shape, STEPControl_AsIs) != IFSelect_RetDone:
+        with _quiet_native_output(quiet):
+            status = writer.Transfer(shape, STEPControl_AsIs)
+        if status != IFSelect_RetDone:
             raise BRepError(f"{path}: the shape could not be translated to STEP")
-        if writer.Write(str(path)) != IFSelect_RetDone:
+        with _quiet_native_output(quiet):
+            status = writer.Write(str(path))
+        if status != IFSelect_RetDone:
             raise BRepError(f"{path}: writing the STEP file failed")
     else:
         if not BRepTools.Write_s(shape, str(path)):

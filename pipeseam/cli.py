@@ -1,0 +1,192 @@
+"""The ``pipeseam`` command line tool.
+
+::
+
+    pipeseam seam INPUT -o OUTPUT [--report REPORT.json] [--mode split|seam]
+                  [--method continuous|edge|dijkstra] [--tolerance T] [--quiet]
+
+Exit status 0 on success, 2 on bad input (a one-line ``pipeseam: error: ...``
+message on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["main", "seam_file"]
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
+        self.exit(EXIT_BAD_INPUT, f"pipeseam: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="pipeseam",
+                description="Axially aligned seams on the pipe faces of B-rep models.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("seam", help="seam every pipe face of a STEP/BREP model")
+    s.add_argument("input", help="input model (.step, .stp, .brep)")
+    s.add_argument("-o", "--output", required=True, help="output model (.step, .stp, .brep)")
+    s.add_argument("--report", help="write the JSON report here")
+    s.add_argument("--mode", choices=("split", "seam"), default="split",
+                   help="split: cut pipe faces into 4-sided patches (default); "
+                        "seam: one seam edge per pipe face")
+    s.add_argument("--method", choices=("continuous", "edge", "edge-paper", "dijkstra"),
+                   default="continuous", help="seam method (default: continuous)")
+    s.add_argument("--tolerance", type=float, default=None,
+                   help="write-back tolerance in model units (default 1e-3 of the model size)")
+    s.add_argument("--linear-deflection", type=float, default=None,
+                   help="tessellation chordal tolerance (default 1e-3 of the model size)")
+    s.add_argument("--angular-deflection", type=float, default=None,
+                   help="tessellation angular tolerance in radians (default ~48 nodes/circle)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    return p
+
+
+class _RichProgress:
+    """A rich progress bar on stderr, one task per stage."""
+
+    def __init__(self):
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+        self.bar = Progress(TextColumn("{task.description:<22}"), BarColumn(),
+                            MofNCompleteColumn(), console=Console(stderr=True), transient=True)
+        self.tasks: dict[str, int] = {}
+        self.names = {"tessellate": "tessellating", "solve": "solving seams",
+                      "write": "writing seams back"}
+
+        self.started = False
+
+    def close(self) -> None:
+        """Remove the bar (it is shown from the first update on)."""
+        if self.started:
+            self.bar.stop()
+            self.started = False
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if not self.started:
+            self.bar.start()
+            self.started = True
+        if stage not in self.tasks:
+            self.tasks[stage] = self.bar.add_task(self.names.get(stage, stage), total=total)
+        self.bar.update(self.tasks[stage], completed=done, total=max(total, 1))
+
+
+def seam_file(
+    input_path: str | Path,
+    output_path: str | Path,
+    report_path: str | Path | None = None,
+    *,
+    mode: str = "split",
+    method: str = "continuous",
+    tolerance: float | None = None,
+    linear_deflection: float | None = None,
+    angular_deflection: float | None = None,
+    progress=None,
+) -> tuple[dict, dict]:
+    """Read a model, seam it, write the output (and the report); the CLI's code path.
+
+    Returns
+    -------
+    report : dict
+        The report, with ``input`` and ``output`` set to the paths.
+    timings : dict
+        Seconds for "reading", "tessellation", "solving", "writeback", "writing", "total".
+
+    Raises
+    ------
+    pipeseam.occ.BRepError
+        Unreadable input, unknown extension, no faces, or the output cannot be written.
+    """
+    from .occ.errors import BRepError
+    from .occ.io import read_shape, write_shape
+    from .occ.pipeline import run_pipeline
+
+    t0 = time.perf_counter()
+    output_path = Path(output_path)
+    from .occ.io import _kind
+
+    _kind(output_path)  # reject an unknown output extension before the work
+    if report_path is not None and not Path(report_path).parent.resolve().is_dir():
+        raise BRepError(f"{report_path}: the directory does not exist")
+    shape = read_shape(input_path)
+    t1 = time.perf_counter()
+    res = run_pipeline(shape, mode=mode, method=method, linear_deflection=linear_deflection,
+                       angular_deflection=angular_deflection, progress=progress,
+                       tolerance=tolerance)
+    t2 = time.perf_counter()
+    write_shape(res.shape, output_path)
+    report = dict(res.report)
+    report["input"], report["output"] = str(input_path), str(output_path)
+    report = {k: report[k] for k in ("input", "output", "valid", "mode", "method", "note",
+                                     "faces")}
+    if report_path is not None:
+        Path(report_path).write_text(json.dumps(report, indent=1))
+    t3 = time.perf_counter()
+    timings = {"reading": t1 - t0, **res.timings, "writing": t3 - t2, "total": t3 - t0}
+    return report, timings
+
+
+def _summary(report: dict, seconds: float) -> str:
+    faces = report["faces"]
+    pipes = sum(f["role"] == "pipe" for f in faces)
+    seamed = sum(bool(f["seams"]) for f in faces)
+    line = (f"pipeseam: {len(faces)} faces, {pipes} pipe faces, {seamed} seamed "
+            f"({report['mode']}), valid: {report['valid']}, {seconds:.1f} s -> {report['output']}")
+    return line + (f"\npipeseam: {report['note']}" if report.get("note") else "")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pipeseam`` command; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        from .errors import MissingDependencyError, PipeseamError
+
+        try:
+            from .occ.errors import BRepError
+        except MissingDependencyError as exc:
+            print(f"pipeseam: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        bar = None
+        if not args.quiet:
+            try:
+                from .occ.io import read_shape  # noqa: F401 - fail early on missing OCP
+
+                bar = _RichProgress()
+            except ImportError:  # rich missing: no bar
+                bar = None
+        t0 = time.perf_counter()
+        try:
+            report, _ = seam_file(args.input, args.output, args.report, mode=args.mode,
+                                  method=args.method, tolerance=args.tolerance,
+                                  linear_deflection=args.linear_deflection,
+                                  angular_deflection=args.angular_deflection,
+                                  progress=bar)
+        except (BRepError, PipeseamError, OSError) as exc:
+            if bar is not None:
+                bar.close()
+            msg = " ".join(str(exc).split()) or type(exc).__name__
+            print(f"pipeseam: error: {msg}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if bar is not None:
+            bar.close()
+        if not args.quiet:
+            print(_summary(report, time.perf_counter() - t0), file=sys.stderr)
+        return EXIT_OK
+    except KeyboardInterrupt:  # pragma: no cover
+        print("pipeseam: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

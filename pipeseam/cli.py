@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -125,7 +126,13 @@ def seam_file(
                        angular_deflection=angular_deflection, progress=progress,
                        tolerance=tolerance)
     t2 = time.perf_counter()
-    write_shape(res.shape, output_path)
+    unchanged = res.shape.IsSame(shape) and not any(f["seams"] for f in res.report["faces"])
+    if unchanged and _kind(Path(input_path)) == _kind(output_path):
+        # nothing was seamed: the output is the input file itself, byte for byte
+        if Path(input_path).resolve() != output_path.resolve():
+            shutil.copyfile(input_path, output_path)
+    else:
+        write_shape(res.shape, output_path)
     report = dict(res.report)
     report["input"], report["output"] = str(input_path), str(output_path)
     report = {k: report[k] for k in ("input", "output", "valid", "mode", "method", "note",

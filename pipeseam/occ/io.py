@@ -199,7 +199,11 @@ def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> P
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: writing the STEP file failed")
     else:
-        if not BRepTools.Write_s(shape, str(path)):
+        from OCP.TopTools import TopTools_FormatVersion
+
+        # without triangulations: the file holds the geometry only (ours are temporary)
+        version = TopTools_FormatVersion.TopTools_FormatVersion_VERSION_1
+        if not BRepTools.Write_s(shape, str(path), False, False, version):
             raise BRepError(f"{path}: writing the BREP file failed")
     return path
 

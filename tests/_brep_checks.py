@@ -1,0 +1,154 @@
+"""Shared helpers for the B-rep pipeline and CLI tests: cached runs and geometric checks."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.GeomAbs import GeomAbs_SurfaceType
+from OCP.gp import gp_Pnt
+from OCP.ShapeAnalysis import ShapeAnalysis_Surface
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FORWARD, TopAbs_REVERSED, TopAbs_WIRE
+from OCP.TopExp import TopExp_Explorer
+from OCP.TopoDS import TopoDS, TopoDS_Iterator
+from scipy.spatial import cKDTree
+
+from cad_fixtures import EXTRA_FIXTURES, FIXTURES
+from cad_fixtures.pipes import circumferential_angle
+from pipeseam.occ import faces_of
+from pipeseam.occ.pipeline import _same_area
+from pipeseam.occ.tessellate import model_size
+
+ALL = {**FIXTURES, **EXTRA_FIXTURES}
+
+#: (fixture, mode) pairs whose write-back is not working yet: the missing piece.
+XFAIL = {
+    ("rmf_sweep_circle_planar_spline", "seam"):
+        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
+    ("rmf_sweep_ellipse", "seam"):
+        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
+    ("frenet_helix_sweep", "seam"):
+        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
+    ("lofted_tube", "split"):
+        "write-back of closed non-periodic B-spline faces (Geom_Surface::UPeriod)",
+    ("lofted_tube", "seam"):
+        "write-back of closed non-periodic B-spline faces (Geom_Surface::UPeriod)",
+}
+
+
+@functools.lru_cache(maxsize=None)
+def fixture(name: str):
+    return ALL[name]()
+
+
+@functools.lru_cache(maxsize=None)
+def seamed(name: str, mode: str):
+    """``pipeseam.add_seams`` on a fixture (cached per fixture and mode)."""
+    import pipeseam
+
+    return pipeseam.add_seams(fixture(name).shape, mode=mode)
+
+
+def is_valid(shape) -> bool:
+    return bool(BRepCheck_Analyzer(shape).IsValid())
+
+
+def same_area(a, b) -> bool:
+    return _same_area(a, b, 1e-6)[0]
+
+
+def tolerance(shape) -> float:
+    return 1e-3 * model_size(shape)
+
+
+def edge_samples(face, n: int = 400) -> list[np.ndarray]:
+    """Points along every edge of ``face`` (one array per edge)."""
+    out = []
+    ex = TopExp_Explorer(face, TopAbs_EDGE)
+    while ex.More():
+        e = TopoDS.Edge_s(ex.Current())
+        ex.Next()
+        if BRep_Tool.Degenerated_s(e):
+            continue
+        c = BRepAdaptor_Curve(e)
+        t = np.linspace(c.FirstParameter(), c.LastParameter(), n)
+        out.append(np.array([[p.X(), p.Y(), p.Z()] for p in map(c.Value, t)]))
+    return out
+
+
+def seam_distance(out_shape, output_faces: list[int], polyline: np.ndarray) -> float:
+    """Largest distance from the polyline's points to the nearest edge of the output faces."""
+    faces = faces_of(out_shape)
+    pts = np.vstack([s for i in output_faces for s in edge_samples(faces[i], 2000)])
+    d, _ = cKDTree(pts).query(np.asarray(polyline))
+    return float(d.max())
+
+
+def seam_edge_count(face) -> int:
+    """Number of edges used twice (FORWARD and REVERSED) in the face's wires."""
+    uses: dict[int, set] = {}
+    edges = {}
+    exp = TopExp_Explorer(face, TopAbs_WIRE)
+    while exp.More():
+        it = TopoDS_Iterator(exp.Current())
+        while it.More():
+            e = it.Value()
+            key = None
+            for k, other in edges.items():
+                if other.IsSame(e):
+                    key = k
+            if key is None:
+                key = len(edges)
+                edges[key] = e
+            uses.setdefault(key, set()).add(e.Orientation())
+            it.Next()
+        exp.Next()
+    return sum(1 for o in uses.values() if {TopAbs_FORWARD, TopAbs_REVERSED} <= o)
+
+
+def _unwrapped_spread(angles: np.ndarray, period: float = 2 * np.pi) -> float:
+    a = np.asarray(angles, dtype=float)
+    d = (a - a[0] + 0.5 * period) % period - 0.5 * period
+    return float(np.degrees(d.max() - d.min()) * (2 * np.pi / period))
+
+
+ANALYTIC = (
+    GeomAbs_SurfaceType.GeomAbs_Cylinder,
+    GeomAbs_SurfaceType.GeomAbs_Cone,
+    GeomAbs_SurfaceType.GeomAbs_Sphere,
+    GeomAbs_SurfaceType.GeomAbs_Torus,
+)
+
+
+def _circumferential_parameter(face) -> int:
+    """0 (u) or 1 (v): the parameter the face's loops run along, i.e. the one whose range
+    on the face is a full period (a torus elbow: v; a torus fillet ring: u)."""
+    from OCP.BRepTools import BRepTools
+
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    return 0 if abs((u1 - u0) - 2 * np.pi) < abs((v1 - v0) - 2 * np.pi) else 1
+
+
+def angle_spread_deg(face, polyline: np.ndarray, axis_paths: list[np.ndarray]) -> float:
+    """Spread (max - min, degrees) of the circumferential angle along a seam polyline.
+
+    Analytic faces: the face's own surface parameter (``ShapeAnalysis_Surface.ValueOfUV``);
+    others: :func:`cad_fixtures.circumferential_angle` about the nearest known axis path.
+    The seam's end points are left out (they are snapped onto the loops).
+    """
+    pts = np.asarray(polyline, dtype=float)
+    kind = BRepAdaptor_Surface(face).GetType()
+    if kind in ANALYTIC:
+        sas = ShapeAnalysis_Surface(BRep_Tool.Surface_s(face))
+        loc = face.Location().Transformation().Inverted()
+        uv = []
+        for p in pts:
+            q = gp_Pnt(*map(float, p)).Transformed(loc)
+            r = sas.ValueOfUV(q, 1e-7)
+            uv.append((r.X(), r.Y()))
+        return _unwrapped_spread(np.array(uv)[:, _circumferential_parameter(face)])
+    best = min(axis_paths, key=lambda a: float(cKDTree(a).query(pts)[0].mean()))
+    return _unwrapped_spread(circumferential_angle(pts, best))

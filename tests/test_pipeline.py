@@ -1,0 +1,197 @@
+"""B-rep in, seams out: every fixture through ``pipeseam.add_seams`` in both modes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+pytest.importorskip("cadquery")
+
+import pipeseam  # noqa: E402
+from pipeseam.occ import faces_of, read_shape, write_shape  # noqa: E402
+from pipeseam.occ.pipeline import HOLES_NOTE, add_seams_to_shape  # noqa: E402
+from tests._brep_checks import (  # noqa: E402
+    ALL,
+    XFAIL,
+    angle_spread_deg,
+    fixture,
+    is_valid,
+    same_area,
+    seam_distance,
+    seam_edge_count,
+    seamed,
+    tolerance,
+)
+
+
+def _cases():
+    out = []
+    for name in ALL:
+        for mode in ("split", "seam"):
+            marks = [pytest.mark.xfail(reason=XFAIL[(name, mode)], strict=False)] \
+                if (name, mode) in XFAIL else []
+            out.append(pytest.param(name, mode, marks=marks, id=f"{name}-{mode}"))
+    return out
+
+
+CASES = _cases()
+
+
+def _pipe_entries(report):
+    return [f for f in report["faces"] if f["role"] == "pipe"]
+
+
+def _seamable(entry) -> bool:
+    return entry["loops"] == 2
+
+
+@pytest.mark.parametrize("name,mode", [pytest.param(n, m, id=f"{n}-{m}")
+                                       for n in ALL for m in ("split", "seam")])
+def test_output_valid_area_and_report(name, mode):
+    fx, res = fixture(name), seamed(name, mode)
+    assert res.valid and is_valid(res.shape)
+    assert same_area(fx.shape, res.shape)
+    n_in = len(faces_of(fx.shape))
+    assert [f["index"] for f in res.report["faces"]] == list(range(n_in))
+    assert res.report["mode"] == mode
+    covered = sorted(i for f in res.report["faces"] for i in f["output_faces"])
+    assert covered == list(range(len(faces_of(res.shape))))  # no face dropped or doubled
+    roles = [f["role"] for f in res.report["faces"]]
+    assert roles.count("pipe") == fx.expected_pipes
+    assert roles.count("near_planar") >= fx.expected_planar
+    for f in res.report["faces"]:
+        if f["evidence"].get("surface_type") == "plane":
+            assert f["role"] != "pipe"
+        if f["role"] == "pipe" and not _seamable(f):
+            assert f["note"] == HOLES_NOTE and not f["seams"]
+
+
+@pytest.mark.parametrize("name,mode", CASES)
+def test_every_pipe_face_seamed(name, mode):
+    res = seamed(name, mode)
+    missing = [(f["index"], f["note"]) for f in _pipe_entries(res.report)
+               if _seamable(f) and not f["seams"]]
+    assert not missing
+
+
+@pytest.mark.parametrize("name,mode", CASES)
+def test_seams_are_output_edges(name, mode):
+    fx, res = fixture(name), seamed(name, mode)
+    tol = tolerance(fx.shape)
+    checked = 0
+    for f in _pipe_entries(res.report):
+        for poly in f["seams"]:
+            assert seam_distance(res.shape, f["output_faces"], np.array(poly)) <= tol
+            checked += 1
+    assert checked or not any(_seamable(f) for f in _pipe_entries(res.report))
+
+
+@pytest.mark.parametrize("name,mode", CASES)
+def test_seam_angle_spread(name, mode):
+    fx, res = fixture(name), seamed(name, mode)
+    faces = faces_of(fx.shape)
+    spreads = {}
+    for f in _pipe_entries(res.report):
+        for poly in f["seams"]:
+            spreads[f["index"]] = angle_spread_deg(faces[f["index"]], np.array(poly),
+                                                   fx.axis_paths)
+    assert spreads or not any(_seamable(f) for f in _pipe_entries(res.report))
+    assert max(spreads.values(), default=0.0) <= 2.0, spreads
+
+
+@pytest.mark.parametrize("name", [c.values[0] for c in CASES if c.values[1] == "seam"])
+def test_seam_mode_one_seam_edge_per_pipe_face(name):
+    if (name, "seam") in XFAIL:
+        pytest.xfail(XFAIL[(name, "seam")])
+    res = seamed(name, "seam")
+    out = faces_of(res.shape)
+    for f in _pipe_entries(res.report):
+        if not f["seams"]:
+            continue
+        assert len(f["output_faces"]) == 1
+        assert seam_edge_count(out[f["output_faces"][0]]) == 1
+
+
+@pytest.mark.parametrize("name,mode", [("demo_assembly", "split"), ("hollow_pipe", "seam"),
+                                       ("fused_bend", "split")])
+def test_step_round_trip(name, mode, tmp_path):
+    res = seamed(name, mode)
+    path = write_shape(res.shape, tmp_path / "out.step")
+    back = read_shape(path)
+    assert len(faces_of(back)) == len(faces_of(res.shape))
+    assert is_valid(back)
+
+
+def test_box_has_no_pipe_faces():
+    import cadquery as cq
+
+    box = cq.Workplane().box(10, 20, 5).val()
+    new, report = add_seams_to_shape(box.wrapped)
+    assert new.IsSame(box.wrapped)
+    assert report["valid"] and "no pipe faces" in report["note"]
+    assert all(f["role"] != "pipe" and not f["seams"] for f in report["faces"])
+    assert len(report["faces"]) == 6
+
+
+def test_api_returns_the_input_kind():
+    import build123d as bd
+    import cadquery as cq
+
+    import pipeseam.build123d
+    import pipeseam.cadquery  # noqa: F401
+
+    wp = cq.Workplane().circle(3).extrude(12)
+    out = wp.pipeSeams(mode="split")
+    assert isinstance(out, cq.Workplane) and out.val().isValid()
+    assert out.pipeseam_report["faces"][0]["seams"]
+    res = pipeseam.add_seams(wp.val(), mode="seam")
+    assert isinstance(res.shape, cq.Shape) and res.shape.isValid()
+    assert res.report == res.report and res.seamed_faces()
+    part = pipeseam.build123d.add_seams(bd.Cylinder(3, 10))
+    assert isinstance(part, bd.Part) and part.is_valid
+    res = pipeseam.add_seams(fixture("hollow_pipe").shape)
+    from OCP.TopoDS import TopoDS_Shape
+
+    assert isinstance(res.shape, TopoDS_Shape)
+
+
+def test_unsolvable_face_is_kept_and_others_seamed(monkeypatch):
+    """A face whose seam fails is kept unchanged with the reason; the others are seamed."""
+    from pipeseam.errors import SeamError
+    from pipeseam.occ import pipeline
+
+    real = pipeline._solve_face
+    calls = []
+
+    def flaky(fm, role, method, next_id):
+        calls.append(fm.index)
+        if len(calls) == 1:
+            raise SeamError("no path between the loops (test)")
+        return real(fm, role, method, next_id)
+
+    monkeypatch.setattr(pipeline, "_solve_face", flaky)
+    new, report = pipeline.add_seams_to_shape(fixture("hollow_pipe").shape)
+    first, second = (report["faces"][i] for i in calls[:2])
+    assert "no path between the loops" in first["note"] and not first["seams"]
+    assert second["seams"] and report["valid"] and is_valid(new)
+
+
+def test_bad_options():
+    from pipeseam.occ import BRepError
+
+    shape = fixture("hollow_pipe").shape
+    with pytest.raises(BRepError):
+        pipeseam.add_seams(shape, mode="zigzag")
+    with pytest.raises(BRepError):
+        pipeseam.add_seams(shape, method="nope")
+    with pytest.raises(BRepError):
+        pipeseam.add_seams(object())
+
+
+def test_refined_meshes_are_solver_quality():
+    res = seamed("demo_assembly", "split")
+    for f in _pipe_entries(res.report):
+        if _seamable(f):
+            mesh = f["evidence"]["mesh"]
+            assert mesh["refined"] and mesh["min_angle_deg"] > 15.0

@@ -16,7 +16,7 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepTools import BRepTools, BRepTools_WireExplorer
 from OCP.GCPnts import GCPnts_AbscissaPoint
-from OCP.Geom import Geom_Surface
+from OCP.Geom import Geom_BSplineSurface, Geom_RectangularTrimmedSurface, Geom_Surface
 from OCP.Geom2d import Geom2d_BSplineCurve
 from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
@@ -131,6 +131,8 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
         c2 = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(seam.Reversed()), face, f, l_)
         period = uv_of(c1, tm) - uv_of(c2, tm)
         k = int(np.argmax(np.abs(period)))
+        if not (surf.IsUPeriodic() if k == 0 else surf.IsVPeriodic()):
+            surf, gsurf = _periodic(surf, k), _periodic(gsurf, k)
         per = surf.UPeriod() if k == 0 else surf.VPeriod()
         if abs(abs(period[k]) - per) > 1e-6 * max(1.0, per):
             raise WriteBackError("native seam's pcurves are not one period apart")
@@ -143,6 +145,28 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
         f"face has {len(wires)} wires and no single native seam; "
         "only periodic faces may have inner loops"
     )
+
+
+def _periodic(surf: Geom_Surface, k: int) -> Geom_Surface:
+    """A periodic copy of a surface that is closed but not periodic in direction ``k``.
+
+    Only B-spline surfaces can be made periodic (same parametrisation in the range).
+    """
+    if isinstance(surf, Geom_RectangularTrimmedSurface):
+        basis = surf.BasisSurface()
+        if basis.IsUPeriodic() if k == 0 else basis.IsVPeriodic():
+            return basis  # same parameters, no trimming
+        surf = basis
+    if not isinstance(surf, Geom_BSplineSurface):
+        raise WriteBackError(
+            f"{type(surf).__name__} is closed but not periodic; cannot cut across its seam"
+        )
+    copy = surf.Copy()
+    try:
+        copy.SetUPeriodic() if k == 0 else copy.SetVPeriodic()
+    except Exception as exc:  # noqa: BLE001 - OCCT: not closed enough to be periodic
+        raise WriteBackError(f"cannot make the closed surface periodic: {exc}") from exc
+    return copy
 
 
 def snap_to_loop(info: FaceInfo, point: np.ndarray) -> tuple[int, int, float, float]:

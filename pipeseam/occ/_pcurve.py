@@ -31,6 +31,7 @@ __all__ = [
     "edge_from_pcurve",
     "edge_deviation",
     "uv_of",
+    "rebased",
 ]
 
 
@@ -157,8 +158,18 @@ def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: floa
     ts = np.linspace(a, b, 9)
     if c2d.IsPeriodic() or (c2d.LastParameter() >= b and c2d.FirstParameter() <= a):
         if all(np.linalg.norm(uv_of(c2d, t) - wanted(t)) < 1e-9 for t in ts):
-            return c2d
-    ts = np.linspace(a, b, 65)
+            return rebased(c2d, a, b)
+    if np.linalg.norm(jump) < 1e-12 and hasattr(c2d, "SetPeriodic") and not c2d.IsPeriodic():
+        copy = c2d.Copy()
+        try:
+            copy.SetPeriodic()
+        except Exception:  # noqa: BLE001 - not closed: interpolate below
+            copy = None
+        if copy is not None and abs(copy.Period() - period) < 1e-9 * max(1.0, period):
+            copy = rebased(copy, a, b)
+            if all(np.linalg.norm(uv_of(copy, t) - wanted(t)) < 1e-9 for t in ts):
+                return copy
+    ts = np.linspace(a, b, 129)
     pts = TColgp_HArray1OfPnt2d(1, len(ts))
     par = TColStd_HArray1OfReal(1, len(ts))
     for i, t in enumerate(ts):
@@ -168,6 +179,33 @@ def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: floa
     interp = Geom2dAPI_Interpolate(pts, par, False, 1e-12)
     interp.Perform()
     return interp.Curve()
+
+
+def rebased(curve, a: float, b: float):
+    """A periodic B-spline curve whose nominal range contains ``[a, b]``.
+
+    OCCT evaluates periodic curves anywhere, but some algorithms (``BRepGProp``) only
+    integrate well inside the nominal range; a copy with its origin moved to ``a``
+    (a knot inserted there) fixes that. Other curves are returned unchanged.
+    """
+    if not hasattr(curve, "SetOrigin") or not curve.IsPeriodic():
+        return curve
+    if curve.FirstParameter() - 1e-12 <= a and b <= curve.LastParameter() + 1e-12:
+        return curve
+    period = curve.LastParameter() - curve.FirstParameter()
+    u = curve.FirstParameter() + (a - curve.FirstParameter()) % period
+    copy = curve.Copy()
+    try:
+        copy.InsertKnot(u, 1, 1e-12)
+        index = min(range(1, copy.NbKnots() + 1), key=lambda i: abs(copy.Knot(i) - u))
+        copy.SetOrigin(index)
+    except Exception:  # noqa: BLE001 - keep the curve as it is
+        return curve
+    ok = copy.FirstParameter() - 1e-9 <= a and b <= copy.LastParameter() + 1e-9
+    for t in np.linspace(a, b, 7):
+        p, q = curve.Value(t), copy.Value(t)
+        ok = ok and p.Distance(q) < 1e-9
+    return copy if ok else curve
 
 
 def edge_from_pcurve(

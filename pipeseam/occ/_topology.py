@@ -45,7 +45,7 @@ from OCP.TopoDS import (
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from ._faceplan import WriteBackError, first_last
-from ._pcurve import piece_pcurve
+from ._pcurve import piece_pcurve, rebased
 
 __all__ = ["Registry", "Piece", "rebuild_face_edges", "rebuild_shape"]
 
@@ -181,7 +181,7 @@ def make_pieces(reg: Registry, edge: TopoDS_Edge, drop_vertex: bool) -> tuple[li
     pieces = []
     for a, b, va, vb in ranges:
         e = TopoDS_Edge()
-        builder.MakeEdge(e, curve, cloc, tol)
+        builder.MakeEdge(e, rebased(curve, a, b) if rolled else curve, cloc, tol)
         builder.Add(e, va.Oriented(TopAbs_FORWARD))
         builder.Add(e, vb.Oriented(TopAbs_REVERSED))
         builder.Range(e, a, b)

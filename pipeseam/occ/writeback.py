@@ -325,6 +325,9 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             new = rebuild_face_edges(face, maps.edges, pieces)
             if not BRepCheck_Analyzer(new).IsValid():
                 raise WriteBackError(f"neighbouring face {g} became invalid")
+            a0, a1 = _area(face), _area(new)
+            if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
+                raise WriteBackError(f"neighbouring face {g} changed its area")
             replace[g + 1] = [new]
         except _errors() as exc:
             for idx in pieces:

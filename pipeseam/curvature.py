@@ -58,7 +58,7 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def principal_curvature(
-    V, F, topo: MeshTopology | None = None, *, passes: int = 2, chunk: int = 65536
+    V, F, topo: MeshTopology | None = None, *, passes: int = 2, chunk: int = 4096
 ) -> Curvature:
     """Principal curvatures and directions by the 1-ring quadratic fit with normals.
 
@@ -101,57 +101,81 @@ def _fit(topo: MeshTopology, N: np.ndarray, chunk: int):
     for s in range(0, n, chunk):
         t = min(n, s + chunk)
         lo, hi = indptr[s], indptr[t]
-        rows = np.repeat(np.arange(s, t), np.diff(indptr[s : t + 1]))
+        cnt = np.diff(indptr[s : t + 1])
+        rows = np.repeat(np.arange(s, t), cnt)
         cols = nbr[lo:hi]
+        seg = indptr[s:t] - lo
         d = V[cols] - V[rows]
         # per-vertex length scale makes the height and slope equations comparable
-        seg = indptr[s:t] - lo
-        dist = np.linalg.norm(d, axis=1)
-        h = np.add.reduceat(dist, seg) / np.diff(indptr[s : t + 1])
-        hr = h[rows - s]
+        h = np.add.reduceat(np.sqrt(np.einsum("pd,pd->p", d, d)), seg) / cnt
+        d /= h[rows - s, None]
         E1, E2, Nn = e1[rows], e2[rows], N[rows]
-        x = (d * E1).sum(1) / hr
-        y = (d * E2).sum(1) / hr
-        z = (d * Nn).sum(1) / hr
+        x = np.einsum("pd,pd->p", d, E1)
+        y = np.einsum("pd,pd->p", d, E2)
+        z = np.einsum("pd,pd->p", d, Nn)
         nj = N[cols]
-        nx = (nj * E1).sum(1)
-        ny = (nj * E2).sum(1)
-        nz = np.maximum((nj * Nn).sum(1), 0.2)
-        gx, gy = -nx / nz, -ny / nz
-        zero = np.zeros_like(x)
-        one = np.ones_like(x)
-        # three equations per neighbour, unknowns (a, b, c, d, e)
-        rows_eq = np.stack(
-            [
-                np.stack([x * x, x * y, y * y, x, y], axis=1),
-                np.stack([2 * x, y, zero, one, zero], axis=1),
-                np.stack([zero, x, 2 * y, zero, one], axis=1),
-            ],
-            axis=1,
-        )  # (p, 3, 5)
-        rhs = np.stack([z, gx, gy], axis=1)  # (p, 3)
-        AtA = np.einsum("pki,pkj->pij", rows_eq, rows_eq)
-        Atb = np.einsum("pki,pk->pi", rows_eq, rhs)
-        M = np.add.reduceat(AtA, seg, axis=0)
-        r = np.add.reduceat(Atb, seg, axis=0)
+        nz = np.maximum(np.einsum("pd,pd->p", nj, Nn), 0.2)
+        gx = -np.einsum("pd,pd->p", nj, E1) / nz
+        gy = -np.einsum("pd,pd->p", nj, E2) / nz
+        # normal equations of the rows (x^2, xy, y^2, x, y | z), (2x, y, 0, 1, 0 | gx),
+        # (0, x, 2y, 0, 1 | gy) for the unknowns (a, b, c, d, e), summed per vertex
+        xx, xy, yy = x * x, x * y, y * y
+        cols_ = [
+            xx * xx + 4 * xx,  # aa
+            xx * xy + 2 * xy,  # ab
+            xx * yy,  # ac
+            xx * x + 2 * x,  # ad
+            xx * y,  # ae
+            xy * xy + yy + xx,  # bb
+            xy * yy + 2 * xy,  # bc
+            xy * x + y,  # bd
+            xy * y + x,  # be
+            yy * yy + 4 * yy,  # cc
+            yy * x,  # cd
+            yy * y + 2 * y,  # ce
+            xx + 1.0,  # dd
+            xy,  # de
+            yy + 1.0,  # ee
+            xx * z + 2 * x * gx,  # r_a
+            xy * z + y * gx + x * gy,  # r_b
+            yy * z + 2 * y * gy,  # r_c
+            x * z + gx,  # r_d
+            y * z + gy,  # r_e
+        ]
+        P = np.empty((len(x), len(cols_)))
+        for q, col in enumerate(cols_):
+            P[:, q] = col
+        S = np.add.reduceat(P, seg, axis=0)
+        iu = [(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 1), (1, 2), (1, 3), (1, 4), (2, 2), (2, 3), (2, 4), (3, 3), (3, 4), (4, 4)]
+        M = np.empty((t - s, 5, 5))
+        for q, (i, j) in enumerate(iu):
+            M[:, i, j] = S[:, q]
+            M[:, j, i] = S[:, q]
         M += 1e-9 * np.eye(5)
-        p = np.linalg.solve(M, r[..., None])[..., 0]
-        a, b, c, dd, ee = p.T
-        # shape operator of z = h(x, y) at the origin: II v = k I v
-        w = 1.0 / np.sqrt(1.0 + dd * dd + ee * ee)
-        I = np.stack([np.stack([1 + dd * dd, dd * ee], -1), np.stack([dd * ee, 1 + ee * ee], -1)], -2)
-        II = -w[:, None, None] * np.stack([np.stack([2 * a, b], -1), np.stack([b, 2 * c], -1)], -2)
-        L = np.linalg.cholesky(I)
-        Li = np.linalg.inv(L)
-        C = Li @ II @ np.swapaxes(Li, -1, -2)
-        C = 0.5 * (C + np.swapaxes(C, -1, -2))
-        lam, vec = np.linalg.eigh(C)  # ascending
-        wv = np.swapaxes(Li, -1, -2) @ vec  # parameter-space directions
-        k1[s:t] = lam[:, 1] / h
-        k2[s:t] = lam[:, 0] / h
-        w1 = wv[:, :, 1]
+        a, b, c, dd, ee = np.linalg.solve(M, S[:, 15:, None])[..., 0].T
+        # shape operator S = I^-1 II of z = h(x, y) at the origin, closed form for 2x2
+        w = -1.0 / np.sqrt(1.0 + dd * dd + ee * ee)
+        I11, I12, I22 = 1 + dd * dd, dd * ee, 1 + ee * ee
+        L11, L12, L22 = 2 * a * w, b * w, 2 * c * w
+        det = I11 * I22 - I12 * I12
+        S11 = (I22 * L11 - I12 * L12) / det
+        S12 = (I22 * L12 - I12 * L22) / det
+        S21 = (I11 * L12 - I12 * L11) / det
+        S22 = (I11 * L22 - I12 * L12) / det
+        half = 0.5 * (S11 + S22)
+        disc = np.sqrt(np.maximum(0.25 * (S11 - S22) ** 2 + S12 * S21, 0.0))
+        kmax, kmin = half + disc, half - disc
+        # eigenvector of kmax in parameter space: the better conditioned of two candidates
+        va = np.stack([S12, kmax - S11], axis=1)
+        vb = np.stack([kmax - S22, S21], axis=1)
+        na, nb = (va**2).sum(1), (vb**2).sum(1)
+        wv = np.where((na >= nb)[:, None], va, vb)
+        iso = np.maximum(na, nb) < 1e-30
+        wv[iso] = (1.0, 0.0)
+        k1[s:t] = kmax / h
+        k2[s:t] = kmin / h
         E1s, E2s, Ns = e1[s:t], e2[s:t], N[s:t]
-        t3 = w1[:, :1] * (E1s + dd[:, None] * Ns) + w1[:, 1:] * (E2s + ee[:, None] * Ns)
+        t3 = wv[:, :1] * (E1s + dd[:, None] * Ns) + wv[:, 1:] * (E2s + ee[:, None] * Ns)
         t3 -= (t3 * Ns).sum(1, keepdims=True) * Ns
         d1[s:t] = t3 / np.linalg.norm(t3, axis=1, keepdims=True)
         nf = Ns - dd[:, None] * E1s - ee[:, None] * E2s

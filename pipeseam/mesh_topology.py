@@ -102,8 +102,6 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     topo = MeshTopology(V, F)
     # edges with more than two faces, or used twice in the same direction
     he = topo.halfedges
-    key = he[:, 0] * n + he[:, 1]
-    uk, cnt = np.unique(key, return_counts=True)
     ecount = np.bincount(topo.halfedge_edge, minlength=len(topo.edges))
     if (ecount > 2).any():
         e = int(np.flatnonzero(ecount > 2)[0])
@@ -111,10 +109,14 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
             f"{int((ecount > 2).sum())} non-manifold edges are shared by more than two triangles "
             f"(first: edge {topo.edges[e].tolist()} in {int(ecount[e])} triangles)"
         )
-    if (cnt > 1).any():
-        k = int(uk[np.flatnonzero(cnt > 1)[0]])
+    eh = topo.edge_halfedges
+    pair = (eh >= 0).all(1)
+    same = np.zeros(len(eh), bool)
+    same[pair] = he[eh[pair, 0], 0] == he[eh[pair, 1], 0]
+    if same.any():
+        e = int(np.flatnonzero(same)[0])
         raise MeshError(
-            f"triangles are not consistently oriented: edge {[k // n, k % n]} is used twice in the "
+            f"triangles are not consistently oriented: edge {topo.edges[e].tolist()} is used twice in the "
             "same direction (fix the winding, e.g. trimesh.repair.fix_winding)"
         )
     nonman = topo.nonmanifold_vertices()
@@ -164,7 +166,11 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     n = int(F.max()) + 1
     fwd = he[:, 0] * n + he[:, 1]
     rev = he[:, 1] * n + he[:, 0]
-    bnd = he[~np.isin(fwd, rev)]
+    return _chain_loops(he[~np.isin(fwd, rev)])
+
+
+def _chain_loops(bnd: np.ndarray) -> list[np.ndarray]:
+    """Chain boundary halfedges (k, 2) into closed vertex cycles."""
     if len(bnd) == 0:
         return []
     nxt = {}
@@ -228,6 +234,26 @@ class MeshTopology:
         return edges, inv.ravel()
 
     @cached_property
+    def _halfedge_order(self) -> np.ndarray:
+        """Halfedges sorted by undirected edge (the two halves of an edge are adjacent)."""
+        return np.argsort(self.halfedge_edge, kind="stable")
+
+    @cached_property
+    def edge_halfedges(self) -> np.ndarray:
+        """(E, 2) int64: the halfedges of each edge (-1 where the edge has one; a third or
+        later halfedge of a non-manifold edge is not listed)."""
+        order = self._halfedge_order
+        es = self.halfedge_edge[order]
+        first = np.ones(len(es), bool)
+        first[1:] = es[1:] != es[:-1]
+        out = np.full((len(self.edges), 2), -1, dtype=np.int64)
+        out[es[first], 0] = order[first]
+        second = np.zeros(len(es), bool)
+        second[1:] = ~first[1:] & first[:-1]
+        out[es[second], 1] = order[second]
+        return out
+
+    @cached_property
     def edges(self) -> np.ndarray:
         return self._edge_index[0]
 
@@ -241,17 +267,8 @@ class MeshTopology:
 
     @cached_property
     def edge_faces(self) -> np.ndarray:
-        E = len(self.edges)
-        out = np.full((E, 2), -1, dtype=np.int64)
-        he_face = np.repeat(np.arange(len(self.F)), 3)
-        e = self.halfedge_edge
-        order = np.argsort(e, kind="stable")
-        es, fs = e[order], he_face[order]
-        first = np.ones(len(es), bool)
-        first[1:] = es[1:] != es[:-1]
-        out[es[first], 0] = fs[first]
-        out[es[~first], 1] = fs[~first]
-        return out
+        eh = self.edge_halfedges
+        return np.where(eh >= 0, eh // 3, -1)
 
     @cached_property
     def boundary_edge_mask(self) -> np.ndarray:
@@ -307,7 +324,9 @@ class MeshTopology:
 
     @cached_property
     def loops(self) -> list[np.ndarray]:
-        return boundary_loops(self.F)
+        eh = self.edge_halfedges
+        bnd = self.halfedges[eh[eh[:, 1] < 0, 0]]
+        return _chain_loops(bnd)
 
     @cached_property
     def boundary_vertex_mask(self) -> np.ndarray:
@@ -334,28 +353,20 @@ class MeshTopology:
         return np.diff(self.adjacency.indptr)
 
     def nonmanifold_vertices(self) -> np.ndarray:
-        """Vertices whose incident triangles form more than one fan."""
+        """Vertices whose incident triangles form more than one fan (edges must be manifold)."""
         F = self.F
         m = len(F)
-        corner_vertex = F.ravel()
-        # pair halfedges a->b with their twins b->a; connect the corners at a and at b across
-        he = self.halfedges
         n = self.n_vertices
-        key = he[:, 0] * n + he[:, 1]
-        rkey = he[:, 1] * n + he[:, 0]
-        order = np.argsort(key)
-        pos = np.searchsorted(key[order], rkey)
-        pos = np.minimum(pos, len(key) - 1)
-        has = key[order][pos] == rkey
-        h = np.flatnonzero(has)
-        t = order[pos[has]]
+        eh = self.edge_halfedges
+        both = eh[(eh >= 0).all(1)]
+        h, t = both[:, 0], both[:, 1]
         f_h, k_h = h // 3, h % 3
         f_t, k_t = t // 3, t % 3
-        # corner at he start of h (vertex a) <-> corner at he end of twin t (vertex a)
+        # halfedge h runs a -> b, its twin t runs b -> a: join the corners at a and at b
         c1 = np.r_[f_h * 3 + k_h, f_h * 3 + (k_h + 1) % 3]
         c2 = np.r_[f_t * 3 + (k_t + 1) % 3, f_t * 3 + k_t]
         G = sp.coo_matrix((np.ones(len(c1)), (c1, c2)), shape=(3 * m, 3 * m))
-        _, lab = connected_components(G, directed=False)
-        pairs = np.unique(np.stack([corner_vertex, lab], axis=1), axis=0)
-        fans = np.bincount(pairs[:, 0], minlength=n)
-        return np.flatnonzero(fans > 1)
+        ncomp, lab = connected_components(G, directed=False)
+        fans = sp.csr_matrix((np.ones(3 * m), (F.ravel(), lab)), shape=(n, ncomp))
+        fans.sum_duplicates()
+        return np.flatnonzero(np.diff(fans.indptr) > 1)

@@ -23,7 +23,8 @@ from pipeseam.smoothing import (
     polish_cross_field,
     smooth_cross_field,
 )
-from pipeseam.streamline import circumferential_function, trace_level_curve, wrap
+from pipeseam.streamline import seam_level_curve
+from pipeseam.tracing import face_directions, trace_streamline
 
 __all__ = ["Seam", "FieldResult", "solve_seam", "estimate_axis_field"]
 
@@ -208,9 +209,13 @@ def solve_seam(
     mesh = (V, F)
     if used in ("continuous", "edge"):
         try:
-            circ = circumferential_function(topo, axis, loops, start, anisotropy)
+            try:
+                sl = trace_streamline(topo, face_directions(topo, axis), start, loops[1])
+                guide = np.unique(F[sl.faces])
+            except SeamError:
+                guide = edge_only_seam(topo, axis, start, loops[1], weight)
+            circ, lvl = seam_level_curve(topo, axis, loops, start, guide, anisotropy)
             if used == "continuous":
-                lvl = trace_level_curve(topo, wrap(circ.theta - circ.theta[start]), start, loops[1])
                 V2, F2, path = insert_polyline(topo, lvl.nodes, lvl.t, lvl.faces)
                 mesh = (V2, F2)
             else:

@@ -30,7 +30,14 @@ from scipy.sparse.linalg import splu
 from pipeseam.errors import SeamError
 from pipeseam.mesh_topology import MeshTopology
 
-__all__ = ["CircumferentialFunction", "circumferential_function", "LevelPath", "trace_level_curve"]
+__all__ = [
+    "CircumferentialFunction",
+    "LevelPath",
+    "band_function",
+    "circumferential_function",
+    "seam_level_curve",
+    "trace_level_curve",
+]
 
 TWO_PI = 2 * np.pi
 
@@ -42,18 +49,28 @@ class CircumferentialFunction:
     Attributes
     ----------
     theta : (n,) float, vertex values (one branch; the period is in ``jumps``)
-    jumps : (m, 3) float, per-corner offsets (multiples of 2 pi) that make each triangle's
-        values continuous across the dual cut
+    jumps : (m, 3) float or None, per-corner offsets (multiples of 2 pi) that make each
+        triangle's values continuous across the dual cut (periodic functions only)
     grad_norm : (n,) float, ``|grad theta|`` averaged at the vertices (1 / length units)
+    valid : (n,) bool, vertices where the function was solved (all, or a band)
+    periodic : bool, True for the whole-face function (period 2 pi), False on a band
     """
 
     theta: np.ndarray
-    jumps: np.ndarray
+    jumps: np.ndarray | None
     grad_norm: np.ndarray
+    valid: np.ndarray
+    periodic: bool
+
+    def level_values(self, level: float) -> np.ndarray:
+        """(n,) values relative to ``level`` (wrapped for the periodic function; NaN outside a band)."""
+        return wrap(self.theta - level) if self.periodic else self.theta - level
 
     def offset_from(self, level: float) -> np.ndarray:
-        """(n,) signed distance (model units, first order) of each vertex from the level curve."""
-        return wrap(self.theta - level) / np.maximum(self.grad_norm, 1e-300)
+        """(n,) signed distance (model units, first order) of each vertex from the level curve;
+        infinite outside the solved band."""
+        off = self.level_values(level) / np.maximum(self.grad_norm, 1e-300)
+        return np.where(self.valid, off, np.inf)
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
@@ -122,24 +139,19 @@ def _dual_cut(topo: MeshTopology, loops: list[np.ndarray], start: int) -> np.nda
     return eta
 
 
-def circumferential_function(
+def _streamline_function(
     topo: MeshTopology,
     axis: np.ndarray,
-    loops: list[np.ndarray],
-    start: int,
-    anisotropy: float = 100.0,
-    reweight: int = 1,
-) -> CircumferentialFunction:
-    """Solve for the circumferential function of a 2-loop face (see the module docstring).
+    sigma_fixed: dict[int, float] | tuple[np.ndarray, np.ndarray],
+    theta_fixed: tuple[np.ndarray, np.ndarray],
+    J: np.ndarray,
+    anisotropy: float,
+    reweight: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the anisotropic problem; returns vertex values and per-face ``|grad theta|``.
 
-    Parameters
-    ----------
-    topo : MeshTopology
-    axis : (n, 3) float, axis directions oriented from loops[0] to loops[1]
-    loops : [loop A, loop B]
-    start : int, the vertex where ``theta = 0`` (the seam's start)
-    anisotropy : float, ``K``: weight of the along-axis derivative against the circumferential one
-    reweight : int, fixed-point updates of the circumferential weight (each one more solve)
+    ``sigma_fixed`` and ``theta_fixed`` are (indices, values) of Dirichlet vertices of the
+    axial and circumferential problems; ``J`` (m, 3) are per-corner offsets (the period).
     """
     F = topo.F
     n = topo.n_vertices
@@ -156,50 +168,179 @@ def circumferential_function(
     rows = np.repeat(F, 3, axis=1).ravel()
     cols = np.tile(F, (1, 3)).ravel()
 
-    def assemble(S: np.ndarray) -> sp.csr_matrix:
-        return sp.csr_matrix((S.ravel(), (rows, cols)), shape=(n, n))
+    def solve(S: np.ndarray, fixed_idx: np.ndarray, fixed_val: np.ndarray, offsets) -> np.ndarray:
+        L = sp.csr_matrix((S.ravel(), (rows, cols)), shape=(n, n))
+        x = np.zeros(n)
+        x[fixed_idx] = fixed_val
+        b = -(L @ x)
+        if offsets is not None:
+            b -= np.bincount(F.ravel(), weights=np.einsum("mij,mj->mi", S, offsets).ravel(), minlength=n)
+        free = np.ones(n, bool)
+        free[fixed_idx] = False
+        fi = np.flatnonzero(free)
+        x[fi] = _solve_spd(L[fi][:, fi].tocsc(), b[fi])
+        return x
 
     # axial coordinate sigma (0 on loop A, 1 on loop B); |grad sigma| ~ C(s) / h_s
-    fixed = np.zeros(n, bool)
-    fixed[loops[0]] = True
-    fixed[loops[1]] = True
-    sigma = np.zeros(n)
-    sigma[loops[1]] = 1.0
-    Ls = assemble(anisotropy * Scc + Suu)
-    free = np.flatnonzero(~fixed)
-    sigma[free] = _solve_spd(Ls[free][:, free].tocsc(), -(Ls[free] @ sigma))
+    sigma = solve(anisotropy * Scc + Suu, sigma_fixed[0], sigma_fixed[1], None)
     gs = np.linalg.norm(np.einsum("mkd,mk->md", G, sigma[F]), axis=1)
-    eta = _dual_cut(topo, loops, start)
-    J = np.stack([np.zeros(len(F)), eta[:, 0], eta[:, 0] + eta[:, 1]], axis=1) * TWO_PI
-    keep = np.ones(n, bool)
-    keep[start] = False
-    idx = np.flatnonzero(keep)
-    theta = np.zeros(n)
     # weight w of the circumferential term: the exact streamline function g(theta_true) is a
     # minimiser when w h_s g' / h_theta depends on s only, i.e. w = C(s) / (h_s |grad g|);
     # a fixed-point iteration on |grad theta| reaches it
-    w = gs / np.mean(gs)
+    w = gs / max(float(np.mean(gs)), 1e-300)
+    has_j = bool(np.any(J))
     for it in range(1 + reweight):
         S = anisotropy * Suu + w[:, None, None] * Scc
-        L = assemble(S)
-        b = -np.bincount(F.ravel(), weights=np.einsum("mij,mj->mi", S, J).ravel(), minlength=n)
-        theta[idx] = _solve_spd(L[idx][:, idx].tocsc(), b[idx])
+        theta = solve(S, theta_fixed[0], theta_fixed[1], J if has_j else None)
+        gt = np.linalg.norm(np.einsum("mkd,mk->md", G, theta[F] + J), axis=1)
         if it < reweight:
-            gt = np.linalg.norm(np.einsum("mkd,mk->md", G, theta[F] + J), axis=1)
             w = gs / np.maximum(gt, 1e-300)
             w /= np.mean(w)
-    # |grad theta| per face (with the jumps), averaged at the vertices
-    loc = theta[F] + J
-    g = np.einsum("mkd,mk->md", G, loc)
-    gn = np.linalg.norm(g, axis=1)
-    acc = np.bincount(F.ravel(), weights=np.repeat(gn * A, 3), minlength=n)
-    wsum = np.bincount(F.ravel(), weights=np.repeat(A, 3), minlength=n)
-    return CircumferentialFunction(theta=theta, jumps=J, grad_norm=acc / np.maximum(wsum, 1e-300))
+    return theta, gt
+
+
+def _vertex_average(topo: MeshTopology, per_face: np.ndarray) -> np.ndarray:
+    A = topo.face_areas
+    F = topo.F
+    acc = np.bincount(F.ravel(), weights=np.repeat(per_face * A, 3), minlength=topo.n_vertices)
+    wsum = np.bincount(F.ravel(), weights=np.repeat(A, 3), minlength=topo.n_vertices)
+    return acc / np.maximum(wsum, 1e-300)
+
+
+def circumferential_function(
+    topo: MeshTopology,
+    axis: np.ndarray,
+    loops: list[np.ndarray],
+    start: int,
+    anisotropy: float = 100.0,
+    reweight: int = 1,
+) -> CircumferentialFunction:
+    """Solve for the circumferential function of a 2-loop face over the whole face.
+
+    Parameters
+    ----------
+    topo : MeshTopology
+    axis : (n, 3) float, axis directions oriented from loops[0] to loops[1]
+    loops : [loop A, loop B]
+    start : int, the vertex where ``theta = 0`` (the seam's start)
+    anisotropy : float, ``K``: weight of the along-axis derivative against the circumferential one
+    reweight : int, fixed-point updates of the circumferential weight (each one more solve)
+    """
+    F = topo.F
+    eta = _dual_cut(topo, loops, start)
+    J = np.stack([np.zeros(len(F)), eta[:, 0], eta[:, 0] + eta[:, 1]], axis=1) * TWO_PI
+    ends = np.r_[loops[0], loops[1]]
+    vals = np.r_[np.zeros(len(loops[0])), np.ones(len(loops[1]))]
+    theta, gt = _streamline_function(
+        topo, axis, (ends, vals), (np.array([start]), np.zeros(1)), J, anisotropy, reweight
+    )
+    return CircumferentialFunction(
+        theta=theta,
+        jumps=J,
+        grad_norm=_vertex_average(topo, gt),
+        valid=np.ones(topo.n_vertices, bool),
+        periodic=True,
+    )
+
+
+def band_function(
+    topo: MeshTopology,
+    axis: np.ndarray,
+    loops: list[np.ndarray],
+    start: int,
+    guide: np.ndarray,
+    rings: int,
+    anisotropy: float = 100.0,
+    reweight: int = 1,
+) -> tuple[CircumferentialFunction, np.ndarray] | None:
+    """The streamline function on a band of ``rings`` vertex rings around a guide path.
+
+    The band is a disc from loop A to loop B; its two long sides get the values -1 and +1,
+    the loop parts are free, and the level curves in the band's middle are streamlines
+    (side effects decay over ``1 / sqrt(K)`` of the disturbance wavelength). Only the
+    band's vertices are solved for, so the cost follows the band, not the face.
+
+    Returns
+    -------
+    (function, side_distance) or None when the band is not a disc with two sides (then the
+    whole face must be solved). ``side_distance`` (n,) is the ring distance from the sides.
+    """
+    n = topo.n_vertices
+    d = dijkstra(topo.adjacency, directed=False, unweighted=True, indices=guide, limit=rings + 0.5, min_only=True)
+    inband = np.isfinite(d)
+    fmask = inband[topo.F].all(1)
+    if fmask.sum() > 0.6 * len(topo.F):
+        return None
+    sub_old = np.flatnonzero(inband)
+    remap = np.full(n, -1, dtype=np.int64)
+    remap[sub_old] = np.arange(len(sub_old))
+    Fs = remap[topo.F[fmask]]
+    used = np.zeros(len(sub_old), bool)
+    used[Fs.ravel()] = True
+    if not used.all():  # vertices of the band touching it only at a corner
+        keep = np.flatnonzero(used)
+        remap2 = np.full(len(sub_old), -1, dtype=np.int64)
+        remap2[keep] = np.arange(len(keep))
+        Fs = remap2[Fs]
+        sub_old = sub_old[keep]
+    sub = MeshTopology(topo.V[sub_old], Fs)
+    try:
+        sub_loops = sub.loops
+    except SeamError:
+        return None
+    nb_edges = len(sub.edges)
+    if len(sub_loops) != 1 or len(sub_old) - nb_edges + len(Fs) != 1 or len(sub.nonmanifold_vertices()):
+        return None
+    cyc = sub_loops[0]
+    in_a = np.zeros(n, bool)
+    in_a[loops[0]] = True
+    in_b = np.zeros(n, bool)
+    in_b[loops[1]] = True
+    g = sub_old[cyc]
+    # a boundary edge of the band lies on a loop when both ends do and it is a face boundary edge
+    on_loop = (in_a[g] & in_a[np.roll(g, -1)]) | (in_b[g] & in_b[np.roll(g, -1)])
+    side_v = ~(in_a[g] | in_b[g])
+    # runs of side vertices along the cycle (rotate so that the cycle starts on a loop edge)
+    if on_loop.all() or not side_v.any():
+        return None
+    k0 = int(np.flatnonzero(on_loop)[0]) + 1
+    order = np.roll(np.arange(len(cyc)), -k0)
+    sv = side_v[order]
+    runs = np.flatnonzero(np.diff(np.r_[0, sv.astype(int), 0]) == 1)
+    if len(runs) != 2:
+        return None
+    label = np.cumsum(np.diff(np.r_[0, sv.astype(int)]) == 1) * sv
+    side_idx = cyc[order][sv]
+    side_val = np.where(label[sv] == 1, -1.0, 1.0)
+    sub_axis = axis[sub_old]
+    sa = remap_of(sub_old, loops[0])
+    sb = remap_of(sub_old, loops[1])
+    ends = np.r_[sa, sb]
+    vals = np.r_[np.zeros(len(sa)), np.ones(len(sb))]
+    J = np.zeros((len(Fs), 3))
+    theta_s, gt = _streamline_function(sub, sub_axis, (ends, vals), (side_idx, side_val), J, anisotropy, reweight)
+    theta = np.full(n, np.nan)
+    theta[sub_old] = theta_s
+    valid = np.zeros(n, bool)
+    valid[sub_old] = True
+    gn = np.zeros(n)
+    gn[sub_old] = _vertex_average(sub, gt)
+    sd = dijkstra(sub.adjacency, directed=False, unweighted=True, indices=side_idx, min_only=True)
+    side_distance = np.full(n, np.inf)
+    side_distance[sub_old] = sd
+    return CircumferentialFunction(theta=theta, jumps=None, grad_norm=gn, valid=valid, periodic=False), side_distance
+
+
+def remap_of(sub_old: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Positions in ``sub_old`` (sorted) of those ``idx`` that are in it."""
+    pos = np.searchsorted(sub_old, idx)
+    pos = np.minimum(pos, len(sub_old) - 1)
+    return pos[sub_old[pos] == idx]
 
 
 def _solve_spd(A: sp.csc_matrix, b: np.ndarray) -> np.ndarray:
     """Solve a sparse symmetric positive definite system (SuperLU in symmetric mode)."""
-    lu = splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+    lu = splu(A, permc_spec="COLAMD")
     return lu.solve(b)
 
 
@@ -229,12 +370,15 @@ def trace_level_curve(
     start: int,
     target_loop: np.ndarray,
     snap: float = 0.05,
+    valid: np.ndarray | None = None,
 ) -> LevelPath:
     """Trace the zero level of a piecewise-linear function from ``start`` to ``target_loop``.
 
     Parameters
     ----------
-    values : (n,) float, wrapped function values relative to the level (``|values| < pi``)
+    values : (n,) float, function values relative to the level
+    valid : (n,) bool, optional, where ``values`` mean something; default ``|values| < pi / 2``
+        (for wrapped periodic values: away from the opposite side)
     start : int, a vertex with value 0 (the start of the seam)
     snap : float, crossings closer than this fraction of an edge to a vertex move onto it
 
@@ -246,9 +390,10 @@ def trace_level_curve(
     n = topo.n_vertices
     F = topo.F
     E = topo.edges
-    w = values.astype(float).copy()
+    w = np.asarray(values, dtype=float).copy()
+    near = (np.abs(w) < np.pi / 2) if valid is None else (valid & np.isfinite(w))
+    w[~near] = np.pi
     w[start] = 0.0
-    near = np.abs(w) < np.pi / 2
     for _ in range(4):
         a, b = w[E[:, 0]], w[E[:, 1]]
         cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
@@ -306,3 +451,40 @@ def trace_level_curve(
     faces = sf[order][np.searchsorted(key[order], qk)]
     tt = np.where(nodes >= n, t_edge[np.maximum(nodes - n, 0)], 0.0)
     return LevelPath(points=pos[nodes], nodes=nodes, t=tt, faces=faces, values=w)
+
+
+def seam_level_curve(
+    topo: MeshTopology,
+    axis: np.ndarray,
+    loops: list[np.ndarray],
+    start: int,
+    guide: np.ndarray,
+    anisotropy: float = 100.0,
+    rings: int | None = None,
+) -> tuple[CircumferentialFunction, LevelPath]:
+    """The streamline through ``start``: solved on a band around ``guide``, else on the face.
+
+    The band starts ``rings`` vertex rings wide on each side of the guide path (default a
+    twelfth of the loop's vertex count, at least 8) and doubles while the traced curve comes
+    within a third of that of the band's sides; when the band would cover most of the face,
+    or is not a disc, the whole face is solved (the periodic function).
+    """
+    r = max(8, int(np.ceil(len(loops[0]) / 12))) if rings is None else int(rings)
+    for _ in range(3):
+        res = band_function(topo, axis, loops, start, guide, r, anisotropy)
+        if res is None:
+            break
+        circ, side_dist = res
+        try:
+            lvl = trace_level_curve(
+                topo, circ.level_values(circ.theta[start]), start, loops[1], valid=circ.valid
+            )
+        except SeamError:
+            r *= 2
+            continue
+        if side_dist[topo.F[lvl.faces]].min() >= max(2.0, r / 3):
+            return circ, lvl
+        r *= 2
+    circ = circumferential_function(topo, axis, loops, start, anisotropy)
+    lvl = trace_level_curve(topo, circ.level_values(circ.theta[start]), start, loops[1])
+    return circ, lvl

@@ -1,0 +1,107 @@
+"""Benchmark of the core solver on bent pipes, stage by stage, beside libigl's curvature.
+
+Run: ``python benchmarks/bench_core.py [--sizes 25000 100000 400000] [--kind torus]``.
+Prints one table row per mesh size: seconds per stage of ``solve_seam`` (curvature,
+cross-field and smoothing, axis field, seam for each method) and ``igl.principal_curvature``
+on the same mesh in the same run, plus microseconds per vertex.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from pipeseam.analytic import bent_pipe
+from pipeseam.axis_field import axis_field
+from pipeseam.cross_field import CrossField, FrameField
+from pipeseam.curvature import principal_curvature
+from pipeseam.mesh_topology import validate_mesh
+from pipeseam.seam import solve_seam
+from pipeseam.seam_insertion import insert_polyline
+from pipeseam.seam_paths import default_start, edge_only_seam, guided_edge_seam
+from pipeseam.smoothing import polish_cross_field, smooth_cross_field
+from pipeseam.streamline import circumferential_function, trace_level_curve, wrap
+
+
+def _t(f, *a, **k):
+    t = time.perf_counter()
+    out = f(*a, **k)
+    return out, time.perf_counter() - t
+
+
+def stages(V, F) -> dict[str, float]:
+    """Seconds per stage; the sum of a method's stages is its whole solve."""
+    (V, F, topo), t_val = _t(validate_mesh, V, F)
+    loops = topo.loops
+    curv, t_curv = _t(principal_curvature, V, F, topo)
+
+    def cross():
+        fr = FrameField.build(topo, curv.normals)
+        cf = CrossField(fr, fr.angle_of(curv.d1))
+        res = smooth_cross_field(cf, 5)
+        return polish_cross_field(res.field, cf.phi, curv.anisotropy * topo.degree, iterations=5)
+
+    cf, t_cross = _t(cross)
+    af, t_axis = _t(axis_field, cf, loops)
+    start = default_start(topo, loops[0])
+    _, t_edge_paper = _t(edge_only_seam, topo, af.axis, start, loops[1])
+    circ, t_circ = _t(circumferential_function, topo, af.axis, loops, start)
+
+    def cont():
+        lvl = trace_level_curve(topo, wrap(circ.theta - circ.theta[start]), start, loops[1])
+        return insert_polyline(topo, lvl.nodes, lvl.t, lvl.faces)
+
+    _, t_trace = _t(cont)
+    _, t_guided = _t(guided_edge_seam, topo, circ.offset_from(circ.theta[start]), start, loops[1], af.axis)
+    common = t_val + t_curv + t_cross + t_axis
+    return {
+        "validate": t_val,
+        "curvature": t_curv,
+        "cross+smooth": t_cross,
+        "axis": t_axis,
+        "seam edge-paper": t_edge_paper,
+        "seam continuous": t_circ + t_trace,
+        "seam edge": t_circ + t_guided,
+        "total edge-paper": common + t_edge_paper,
+        "total continuous": common + t_circ + t_trace,
+        "total edge": common + t_circ + t_guided,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[25000, 100000, 400000])
+    ap.add_argument("--kind", default="torus", choices=["torus", "rmf_3d"])
+    args = ap.parse_args()
+    try:
+        import igl
+    except ImportError:  # benchmark-only dependency
+        igl = None
+        print("libigl not installed (pip install libigl): its column is left empty")
+    rows = []
+    for n in args.sizes:
+        p = bent_pipe(n, kind=args.kind)
+        V, F = p.vertices, p.faces
+        st = stages(V, F)
+        # the public entry point end to end, for reference
+        _, st["solve_seam()"] = _t(solve_seam, V, F)
+        if igl is not None:
+            _, st["igl curvature"] = _t(igl.principal_curvature, V, F.astype(np.int64))
+        rows.append((len(V), st))
+    keys = list(rows[0][1])
+    print(f"\nbent pipe ({args.kind}), jittered triangulation; seconds")
+    print(f"{'stage':18s}" + "".join(f"{n:>12,d}" for n, _ in rows))
+    for k in keys:
+        print(f"{k:18s}" + "".join(f"{st.get(k, float('nan')):12.3f}" for _, st in rows))
+    print(f"{'us/vertex cont.':18s}" + "".join(f"{1e6 * st['total continuous'] / n:12.2f}" for n, st in rows))
+    print(f"{'us/vertex edge':18s}" + "".join(f"{1e6 * st['total edge-paper'] / n:12.2f}" for n, st in rows))
+    if len(rows) > 1:
+        g = lambda k: (rows[-1][1][k] / rows[-1][0]) / (rows[0][1][k] / rows[0][0])  # noqa: E731
+        print(f"time per vertex growth {rows[0][0]:,} -> {rows[-1][0]:,}: continuous {g('total continuous'):.2f}x, "
+              f"edge-paper {g('total edge-paper'):.2f}x")
+
+
+if __name__ == "__main__":
+    main()

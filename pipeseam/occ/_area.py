@@ -27,13 +27,16 @@ _X, _W = np.polynomial.legendre.leggauss(8)
 
 
 def _gauss(a: float, b: float, n: int, breaks=()) -> tuple[np.ndarray, np.ndarray]:
+    if a == b:
+        return np.zeros(0), np.zeros(0)
     lo, hi = min(a, b), max(a, b)
     inner = [x for x in breaks if lo < x < hi]
     cuts = np.unique(np.concatenate([[a, b], inner]))
     if b < a:
         cuts = cuts[::-1]
+    m = max(2, -(-n // (len(cuts) - 1)))  # n sub-intervals in all, at least 2 per piece
     edges = np.concatenate(
-        [np.linspace(cuts[i], cuts[i + 1], n + 1)[:-1] for i in range(len(cuts) - 1)] + [[b]]
+        [np.linspace(cuts[i], cuts[i + 1], m + 1)[:-1] for i in range(len(cuts) - 1)] + [[b]]
     )
     half = 0.5 * np.diff(edges)
     mid = 0.5 * (edges[:-1] + edges[1:])

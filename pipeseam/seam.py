@@ -212,11 +212,19 @@ def solve_seam(
             try:
                 sl = trace_streamline(topo, face_directions(topo, axis), start, loops[1])
                 guide = np.unique(F[sl.faces])
+                sl = sl.snapped(topo)
             except SeamError:
+                sl = None
                 guide = edge_only_seam(topo, axis, start, loops[1], weight)
-            circ, lvl = seam_level_curve(topo, axis, loops, start, guide, anisotropy)
+            circ, curve, kind = seam_level_curve(topo, axis, loops, start, guide, anisotropy, trace=sl)
             if used == "continuous":
-                V2, F2, path = insert_polyline(topo, lvl.nodes, lvl.t, lvl.faces)
+                try:
+                    V2, F2, path = insert_polyline(topo, curve.nodes, curve.t, curve.faces)
+                except SeamError:
+                    if kind != "trace":
+                        raise
+                    _, curve, kind = seam_level_curve(topo, axis, loops, start, guide, anisotropy)
+                    V2, F2, path = insert_polyline(topo, curve.nodes, curve.t, curve.faces)
                 mesh = (V2, F2)
             else:
                 path = guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)

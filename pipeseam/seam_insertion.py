@@ -14,7 +14,7 @@ import numpy as np
 from pipeseam.errors import SeamError
 from pipeseam.mesh_topology import MeshTopology
 
-__all__ = ["insert_polyline"]
+__all__ = ["insert_polyline", "sliver_snaps"]
 
 
 def _min_angle(P: np.ndarray) -> np.ndarray:
@@ -26,6 +26,45 @@ def _min_angle(P: np.ndarray) -> np.ndarray:
         c = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
         out = np.minimum(out, np.arccos(np.clip(c, -1, 1)))
     return out
+
+
+def sliver_snaps(topo: MeshTopology, nodes: np.ndarray, t: np.ndarray, min_angle: float):
+    """Which seam points on edges to move onto a corner so that no sliver is made.
+
+    Parameters
+    ----------
+    nodes : (k,) int, ``v`` for a vertex, ``n + e`` for a point on edge e
+    t : (k,) float, position along ``edges[e]``
+    min_angle : float, degrees: a point is moved when a triangle from it to a corner of one
+        of its edge's triangles would have a smaller angle
+
+    Returns
+    -------
+    (lo, hi) : (k,) bool masks of points to move to ``edges[e, 0]`` / ``edges[e, 1]``
+    """
+    n = topo.n_vertices
+    on_edge = nodes >= n
+    e = np.maximum(nodes - n, 0)
+    a, b = topo.edges[e, 0], topo.edges[e, 1]
+    p = (1 - t)[:, None] * topo.V[a] + t[:, None] * topo.V[b]
+    worst = np.full(len(nodes), np.pi)
+    for side in (0, 1):
+        f = topo.edge_faces[e, side]
+        ok = on_edge & (f >= 0)
+        corners = topo.F[np.maximum(f, 0)]
+        opp = np.where(ok, corners.sum(1) - a - b, a)  # the third corner of the triangle
+        for q in (a, b):
+            tri = np.stack([p, topo.V[q], topo.V[opp]], axis=1)
+            ang = np.full(len(nodes), np.pi)
+            for k in range(3):
+                u = tri[:, (k + 1) % 3] - tri[:, k]
+                v = tri[:, (k + 2) % 3] - tri[:, k]
+                c = (u * v).sum(1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
+                ang = np.minimum(ang, np.arccos(np.clip(c, -1, 1)))
+            worst = np.where(ok, np.minimum(worst, ang), worst)
+    bad = on_edge & (worst < np.radians(min_angle))
+    return bad & (t < 0.5), bad & (t >= 0.5)
+
 
 
 def insert_polyline(

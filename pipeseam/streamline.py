@@ -29,6 +29,7 @@ from scipy.sparse.linalg import splu
 
 from pipeseam.errors import SeamError
 from pipeseam.mesh_topology import MeshTopology
+from pipeseam.seam_insertion import sliver_snaps
 
 __all__ = [
     "CircumferentialFunction",
@@ -369,7 +370,7 @@ def trace_level_curve(
     values: np.ndarray,
     start: int,
     target_loop: np.ndarray,
-    snap: float = 0.05,
+    snap: float = 1.5,
     valid: np.ndarray | None = None,
 ) -> LevelPath:
     """Trace the zero level of a piecewise-linear function from ``start`` to ``target_loop``.
@@ -380,7 +381,8 @@ def trace_level_curve(
     valid : (n,) bool, optional, where ``values`` mean something; default ``|values| < pi / 2``
         (for wrapped periodic values: away from the opposite side)
     start : int, a vertex with value 0 (the start of the seam)
-    snap : float, crossings closer than this fraction of an edge to a vertex move onto it
+    snap : float, degrees: a crossing that would make a triangle with a smaller angle when
+        inserted moves onto the nearer corner (see :func:`pipeseam.seam_insertion.sliver_snaps`)
 
     Raises
     ------
@@ -397,13 +399,13 @@ def trace_level_curve(
     for _ in range(4):
         a, b = w[E[:, 0]], w[E[:, 1]]
         cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
-        t = np.where(cross, a / np.where(cross, a - b, 1.0), 0.5)
-        lo = cross & (t < snap)
-        hi = cross & (t > 1 - snap)
+        ce = np.flatnonzero(cross)
+        t = a[ce] / (a[ce] - b[ce])
+        lo, hi = sliver_snaps(topo, n + ce, t, snap)
         if not (lo.any() or hi.any()):
             break
-        w[E[lo, 0]] = 0.0
-        w[E[hi, 1]] = 0.0
+        w[E[ce[lo], 0]] = 0.0
+        w[E[ce[hi], 1]] = 0.0
     a, b = w[E[:, 0]], w[E[:, 1]]
     cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
     t_edge = np.where(cross, a / np.where(cross, a - b, 1.0), 0.0)
@@ -453,6 +455,19 @@ def trace_level_curve(
     return LevelPath(points=pos[nodes], nodes=nodes, t=tt, faces=faces, values=w)
 
 
+def _distance_from_level(topo: MeshTopology, circ: CircumferentialFunction, level: float, nodes, t):
+    """(k,) distance (model units, first order) of path nodes from the level curve; inf off the band."""
+    n = topo.n_vertices
+    off = circ.offset_from(level)
+    on_edge = nodes >= n
+    e = topo.edges[np.maximum(nodes - n, 0)]
+    d = off[np.minimum(nodes, n - 1)].copy()
+    oe = np.flatnonzero(on_edge)
+    te = t[oe]
+    d[oe] = (1 - te) * off[e[oe, 0]] + te * off[e[oe, 1]]
+    return np.abs(d)
+
+
 def seam_level_curve(
     topo: MeshTopology,
     axis: np.ndarray,
@@ -461,30 +476,50 @@ def seam_level_curve(
     guide: np.ndarray,
     anisotropy: float = 100.0,
     rings: int | None = None,
-) -> tuple[CircumferentialFunction, LevelPath]:
+    trace=None,
+    trace_tolerance: float = 0.25,
+):
     """The streamline through ``start``: solved on a band around ``guide``, else on the face.
 
     The band starts ``rings`` vertex rings wide on each side of the guide path (default a
     twelfth of the loop's vertex count, at least 8) and doubles while the traced curve comes
     within a third of that of the band's sides; when the band would cover most of the face,
     or is not a disc, the whole face is solved (the periodic function).
+
+    When a face-by-face ``trace`` (:class:`pipeseam.tracing.Streamline`) is given and stays
+    within ``trace_tolerance`` mean edge lengths of the level curve everywhere, it is
+    returned as the path: it is straighter inside each triangle, and the level curve bounds
+    its drift.
+
+    Returns
+    -------
+    circ : CircumferentialFunction
+    path : LevelPath or Streamline, with ``nodes``, ``t``, ``faces``, ``points``
+    kind : "level" or "trace"
     """
     r = max(8, int(np.ceil(len(loops[0]) / 12))) if rings is None else int(rings)
+    circ = lvl = None
     for _ in range(3):
         res = band_function(topo, axis, loops, start, guide, r, anisotropy)
         if res is None:
             break
-        circ, side_dist = res
+        circ_b, side_dist = res
         try:
-            lvl = trace_level_curve(
-                topo, circ.level_values(circ.theta[start]), start, loops[1], valid=circ.valid
+            lvl_b = trace_level_curve(
+                topo, circ_b.level_values(circ_b.theta[start]), start, loops[1], valid=circ_b.valid
             )
         except SeamError:
             r *= 2
             continue
-        if side_dist[topo.F[lvl.faces]].min() >= max(2.0, r / 3):
-            return circ, lvl
+        if side_dist[topo.F[lvl_b.faces]].min() >= max(2.0, r / 3):
+            circ, lvl = circ_b, lvl_b
+            break
         r *= 2
-    circ = circumferential_function(topo, axis, loops, start, anisotropy)
-    lvl = trace_level_curve(topo, circ.level_values(circ.theta[start]), start, loops[1])
-    return circ, lvl
+    if circ is None:
+        circ = circumferential_function(topo, axis, loops, start, anisotropy)
+        lvl = trace_level_curve(topo, circ.level_values(circ.theta[start]), start, loops[1])
+    if trace is not None:
+        d = _distance_from_level(topo, circ, circ.theta[start], trace.nodes, trace.t)
+        if np.all(np.isfinite(d)) and d.max() <= trace_tolerance * topo.mean_edge_length:
+            return circ, trace, "trace"
+    return circ, lvl, "level"

@@ -16,6 +16,7 @@ import numpy as np
 
 from pipeseam.errors import SeamError
 from pipeseam.mesh_topology import MeshTopology
+from pipeseam.seam_insertion import sliver_snaps
 
 __all__ = ["Streamline", "face_directions", "trace_streamline"]
 
@@ -28,10 +29,41 @@ class Streamline:
     ----------
     points : (k, 3) float, from the start vertex to a point on the target loop
     faces : (k - 1,) int, the triangle of each segment
+    nodes : (k,) int, ``v`` for a mesh vertex, ``n + e`` for a point on edge e
+    t : (k,) float, position along ``edges[e]`` (0 for vertices)
     """
 
     points: np.ndarray
     faces: np.ndarray
+    nodes: np.ndarray
+    t: np.ndarray
+
+    def snapped(self, topo: MeshTopology, min_angle: float = 1.5) -> "Streamline":
+        """The same path with points moved onto a corner where they would make slivers.
+
+        A point on an edge is moved to the edge's nearer end when a triangle from it to an
+        opposite corner of the edge's triangles has an angle below ``min_angle`` degrees;
+        consecutive repeats are merged, so segments stay inside their triangles.
+        """
+        n = topo.n_vertices
+        nodes, t = self.nodes.copy(), self.t.copy()
+        lo, hi = sliver_snaps(topo, nodes, t, min_angle)
+        e = np.maximum(nodes - n, 0)
+        nodes[lo] = topo.edges[e[lo], 0]
+        nodes[hi] = topo.edges[e[hi], 1]
+        t[lo | hi] = 0.0
+        keep = np.r_[True, nodes[1:] != nodes[:-1]]
+        # a segment is kept with the face of its first piece
+        idx = np.flatnonzero(keep)
+        faces = self.faces[idx[1:] - 1] if len(idx) > 1 else self.faces[:0]
+        nodes, t = nodes[keep], t[keep]
+        pts = np.where(
+            (nodes >= n)[:, None],
+            (1 - t)[:, None] * topo.V[topo.edges[np.maximum(nodes - n, 0), 0]]
+            + t[:, None] * topo.V[topo.edges[np.maximum(nodes - n, 0), 1]],
+            topo.V[np.minimum(nodes, n - 1)],
+        )
+        return Streamline(pts, faces, nodes, t)
 
 
 def face_directions(topo: MeshTopology, axis: np.ndarray) -> np.ndarray:
@@ -88,6 +120,12 @@ def trace_streamline(
     f = _first_face(topo, start, face_dir[np.flatnonzero((F == start).any(1))].mean(0))
     entry = -1
     pts, faces = [p.copy()], []
+    nodes, ts = [int(start)], [0.0]
+    nv = topo.n_vertices
+
+    def done():
+        return Streamline(np.asarray(pts), np.asarray(faces, dtype=np.int64), np.asarray(nodes), np.asarray(ts))
+
     for _ in range(steps):
         d = face_dir[f]
         n = topo.face_normals[f]
@@ -115,19 +153,24 @@ def trace_streamline(
             v = int(i if best_s < 0.5 else j)
             p = V[v].copy()
             pts.append(p.copy())
+            nodes.append(v)
+            ts.append(0.0)
             if in_b[v]:
-                return Streamline(np.asarray(pts), np.asarray(faces, dtype=np.int64))
+                return done()
             if topo.boundary_vertex_mask[v]:
                 raise SeamError("the streamline leaves the face through the loop it started from")
             f = _first_face(topo, v, d, exclude=f)
             entry = -1
             continue
-        p = p + best_t * d
+        # the exact point on the edge (no drift off the surface)
+        p = (1 - best_s) * V[i] + best_s * V[j]
         pts.append(p.copy())
+        nodes.append(nv + int(best_e))
+        ts.append(float(best_s))
         nxt = ef[best_e]
         if nxt[1] < 0:
             if in_b[i] and in_b[j]:
-                return Streamline(np.asarray(pts), np.asarray(faces, dtype=np.int64))
+                return done()
             raise SeamError("the streamline leaves the face through the loop it started from")
         f = int(nxt[0] if nxt[1] == f else nxt[1])
         entry = best_e

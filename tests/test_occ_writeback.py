@@ -293,7 +293,7 @@ def test_gmsh_transfinite_quads(tmp_path):
         assert len(surfaces) == len(_faces(res.shape))
         pipe_tags = [s for s in surfaces if len(gmsh.model.getBoundary([(2, s)])) == 4]
         assert len(pipe_tags) == len(patches)
-        # opposite sides (0-2, 1-3) need equal node counts: union the linked curves
+        # opposite sides need equal node counts: union the linked curves
         group: dict[int, int] = {}
 
         def find(c):
@@ -301,10 +301,15 @@ def test_gmsh_transfinite_quads(tmp_path):
                 c = group[c]
             return c
 
+        def ends(c):
+            return {abs(t) for _, t in gmsh.model.getBoundary([(1, c)], oriented=False)}
+
         for s in pipe_tags:
             curves = [abs(t) for _, t in gmsh.model.getBoundary([(2, s)], oriented=False)]
-            for a, b in ((0, 2), (1, 3)):
-                group[find(curves[a])] = find(curves[b])
+            for a in curves:  # opposite sides share no corner
+                for b in curves:
+                    if a < b and not ends(a) & ends(b):
+                        group[find(a)] = find(b)
         counts: dict[int, int] = {}
         for c in list(group):
             n = max(4, int(round(gmsh.model.occ.getMass(1, c) / 0.6)) + 1)
@@ -421,3 +426,17 @@ def test_connected_seams_that_do_not_meet():
     for mode in ("split", "seam"):
         res = write_seams(shape, seams, mode=mode, tolerance=TOL)
         _check_common(shape, seams, res)
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_planar_annulus(mode):
+    """A non-periodic 2-loop face: seam used twice with one pcurve, or two patches."""
+    ann = cq.Workplane().circle(2).circle(1).extrude(10).faces("<Z").val().wrapped
+    x = np.linspace(1.0, 2.0, 20)
+    poly = np.c_[x * math.cos(1.0), x * math.sin(1.0), 0 * x]
+    res = write_seams(ann, {0: [poly]}, mode=mode, tolerance=TOL)
+    assert res.valid and res.faces[0].ok, res.faces[0].note
+    out = _faces(res.shape)
+    assert len(res.faces[0].output_faces) == (2 if mode == "split" else 1)
+    assert all(len(_wire_uses(out[k])[0]) == 4 for k in res.faces[0].output_faces)
+    assert abs(_area(res.shape) - _area(ann)) <= 1e-6 * _area(ann)

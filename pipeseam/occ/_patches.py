@@ -178,7 +178,10 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
         elements += [(e, False) for e in _segment(exp[0], verts[i][0], verts[j][0])]
         elements.append((plan.cuts[j], False))
         elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
-        chains.append(_walk(info, elements, native_pc, np.zeros(2)))
+        chain = _walk(info, elements, native_pc, np.zeros(2))
+        # start the wire with a loop piece: BRepCheck rejects a planar keyhole wire
+        # that starts with the seam used REVERSED
+        chains.append(chain[1:] + chain[:1])
     polygons = [_polygon(ch) for ch in chains]
     holes_of: list[list] = [[] for _ in chains]
     for hole in info.holes:

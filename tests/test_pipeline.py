@@ -100,11 +100,9 @@ def test_seam_angle_spread(name, mode):
     assert max(spreads.values(), default=0.0) <= 2.0, spreads
 
 
-@pytest.mark.parametrize("name", [c.values[0] for c in CASES if c.values[1] == "seam"])
-def test_seam_mode_one_seam_edge_per_pipe_face(name):
-    if (name, "seam") in XFAIL:
-        pytest.xfail(XFAIL[(name, "seam")])
-    res = seamed(name, "seam")
+@pytest.mark.parametrize("name,mode", [c for c in CASES if c.values[1] == "seam"])
+def test_seam_mode_one_seam_edge_per_pipe_face(name, mode):
+    res = seamed(name, mode)
     out = faces_of(res.shape)
     for f in _pipe_entries(res.report):
         if not f["seams"]:

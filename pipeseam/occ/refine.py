@@ -241,7 +241,7 @@ def refine_face_mesh(
     fm: FaceMesh,
     *,
     edge_length: float | None = None,
-    relax: int = 3,
+    relax: int = 1,
     first_id: int = 0,
     band: float | None = 8.0,
 ) -> FaceMesh:

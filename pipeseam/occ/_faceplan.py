@@ -194,7 +194,11 @@ def snap_to_loop(info: FaceInfo, point: np.ndarray) -> tuple[int, int, float, fl
             local = gp.Transformed(eloc.Transformation().Inverted())
             proj = GeomAPI_ProjectPointOnCurve(local, curve, f, l_)
             if proj.NbPoints() > 0 and proj.LowerDistance() < best[3]:
-                best = (li, pi, proj.LowerDistanceParameter(), proj.LowerDistance())
+                t = proj.LowerDistanceParameter()
+                if not f <= t <= l_ and curve.IsPeriodic():
+                    t = f + (t - f) % curve.Period()
+                if f - 1e-9 <= t <= l_ + 1e-9:
+                    best = (li, pi, min(max(t, f), l_), proj.LowerDistance())
     return best
 
 
@@ -294,7 +298,12 @@ def fit_cut(
     ]
     pts = np.vstack([p_a, pts[keep], p_b])
     u0, u1, v0, v1 = BRepTools.UVBounds_s(info.face)
-    uv = project_polyline(info.gsurf, pts, min(tol, 1e-6), info.periods(), (u0, u1, v0, v1))
+    periods = list(info.periods())
+    if periods[0] is None and info.gsurf.IsUPeriodic():
+        periods[0] = info.gsurf.UPeriod()  # e.g. a torus elbow: u periodic, face not closed
+    if periods[1] is None and info.gsurf.IsVPeriodic():
+        periods[1] = info.gsurf.VPeriod()
+    uv = project_polyline(info.gsurf, pts, min(tol, 1e-6), tuple(periods), (u0, u1, v0, v1))
     uv[0] = uv_a + nearest_shift(info, uv[1 if len(uv) > 2 else 0] - uv_a)
     uv[-1] = uv_b + nearest_shift(info, uv[-2 if len(uv) > 2 else -1] - uv_b)
     if len(uv) == 2:

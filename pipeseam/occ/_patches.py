@@ -12,13 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from OCP.BRep import BRep_Builder, BRep_Tool
-from OCP.BRepLib import BRepLib
 from OCP.TopAbs import TopAbs_FORWARD
 from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Wire
 
 from ._faceplan import FaceInfo, WriteBackError, nearest_shift
-from ._pcurve import edge_from_pcurve, translated, uv_of
+from ._pcurve import edge_from_pcurve, settle_tolerance, translated, uv_of
 from ._topology import Registry, add_piece_pcurves, oriented_pieces
 
 __all__ = ["Cut", "Plan", "build_face"]
@@ -221,5 +220,5 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
                 else:
                     builder.UpdateEdge(cut.edge, fwd, rev, surf, info.loc, 1e-7)
         builder.Range(cut.edge, cut.curve.FirstParameter(), cut.curve.LastParameter())
-        BRepLib.SameParameter_s(cut.edge, 1e-7)
+        settle_tolerance(cut.edge, 1e-7)
     return [TopoDS.Face_s(f.Oriented(plan.orientation)) for f in out]

@@ -32,6 +32,7 @@ __all__ = [
     "edge_deviation",
     "uv_of",
     "rebased",
+    "settle_tolerance",
 ]
 
 
@@ -230,8 +231,19 @@ def edge_from_pcurve(
     builder.Add(edge, v2.Oriented(TopAbs_REVERSED))
     builder.Range(edge, first, last)
     BRepLib.BuildCurves3d_s(edge, 1e-7)
-    BRepLib.SameParameter_s(edge, tol)
+    settle_tolerance(edge, tol)
     return edge
+
+
+def settle_tolerance(edge: TopoDS_Edge, tol: float) -> None:
+    """Re-check the edge's curves against each other and raise its tolerance as needed.
+
+    ``BuildCurves3d`` marks the edge SameParameter with the requested tolerance even
+    where its 3-D approximation deviates a little more (tori: ~1e-7); clearing the flag
+    makes ``BRepLib.SameParameter_s`` measure and store the true deviation.
+    """
+    BRep_Builder().SameParameter(edge, False)
+    BRepLib.SameParameter_s(edge, tol)
 
 
 def edge_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:

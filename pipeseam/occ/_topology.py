@@ -55,6 +55,18 @@ def _pnt(edge: TopoDS_Edge, t: float) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()])
 
 
+def in_range(edge: TopoDS_Edge, t: float) -> float:
+    """``t`` brought into the edge's range (by whole periods on a closed edge)."""
+    f, l_ = BRep_Tool.Range_s(edge)
+    if f - 1e-12 <= t <= l_ + 1e-12:
+        return min(max(t, f), l_)
+    v1, v2 = first_last(edge)
+    if v1.IsSame(v2) and l_ > f:
+        t = f + (t - f) % (l_ - f)
+        return t
+    return min(max(t, f), l_)
+
+
 @dataclass
 class Piece:
     """One new edge replacing part ``[a, b]`` of an input edge (FORWARD sense)."""
@@ -81,6 +93,7 @@ class Registry:
     def add(self, edge: TopoDS_Edge, t: float) -> tuple:
         """Register parameter ``t`` of ``edge`` as a split point and return its key."""
         eidx = self.edges.FindIndex(edge)
+        t = in_range(edge, t)
         p = _pnt(edge, t)
         for v in first_last(edge):
             q = BRep_Tool.Pnt_s(v)

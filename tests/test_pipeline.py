@@ -193,3 +193,37 @@ def test_refined_meshes_are_solver_quality():
         if _seamable(f):
             mesh = f["evidence"]["mesh"]
             assert mesh["refined"] and mesh["min_angle_deg"] > 15.0
+
+
+def test_faces_option_selects_faces():
+    name = "hollow_pipe"
+    pipes = [f["index"] for f in seamed(name, "split").report["faces"] if f["role"] == "pipe"]
+    new, report = add_seams_to_shape(fixture(name).shape, faces=[pipes[0]])
+    by = {f["index"]: f for f in report["faces"]}
+    assert by[pipes[0]]["seams"] and not by[pipes[1]]["seams"]
+    assert "not selected" in by[pipes[1]]["note"] and is_valid(new)
+
+
+def test_core_imports_without_occ_and_front_ends_name_the_extra():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import pipeseam\n"
+        "assert 'OCP' not in sys.modules, 'the core imported OCP'\n"
+        "sys.modules['cadquery'] = None\n"
+        "sys.modules['build123d'] = None\n"
+        "from pipeseam.errors import MissingDependencyError\n"
+        "for mod in ('pipeseam.cadquery', 'pipeseam.build123d'):\n"
+        "    try:\n"
+        "        __import__(mod)\n"
+        "    except MissingDependencyError as exc:\n"
+        "        assert \"pipeseam[cad]\" in str(exc), exc\n"
+        "    else:\n"
+        "        raise AssertionError(mod + ' imported without its dependency')\n"
+        "assert callable(pipeseam.add_seams)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr

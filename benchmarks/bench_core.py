@@ -18,11 +18,9 @@ from pipeseam.axis_field import axis_field
 from pipeseam.cross_field import CrossField, FrameField
 from pipeseam.curvature import principal_curvature
 from pipeseam.mesh_topology import validate_mesh
-from pipeseam.seam import solve_seam
-from pipeseam.seam_insertion import insert_polyline
-from pipeseam.seam_paths import default_start, edge_only_seam, guided_edge_seam
+from pipeseam.seam import continuous_seam, snapped_edge_seam, solve_seam
+from pipeseam.seam_paths import default_start, edge_only_seam
 from pipeseam.smoothing import polish_cross_field, smooth_cross_field
-from pipeseam.streamline import circumferential_function, trace_level_curve, wrap
 
 
 def _t(f, *a, **k):
@@ -47,14 +45,8 @@ def stages(V, F) -> dict[str, float]:
     af, t_axis = _t(axis_field, cf, loops)
     start = default_start(topo, loops[0])
     _, t_edge_paper = _t(edge_only_seam, topo, af.axis, start, loops[1])
-    circ, t_circ = _t(circumferential_function, topo, af.axis, loops, start)
-
-    def cont():
-        lvl = trace_level_curve(topo, wrap(circ.theta - circ.theta[start]), start, loops[1])
-        return insert_polyline(topo, lvl.nodes, lvl.t, lvl.faces)
-
-    _, t_trace = _t(cont)
-    _, t_guided = _t(guided_edge_seam, topo, circ.offset_from(circ.theta[start]), start, loops[1], af.axis)
+    _, t_cont = _t(continuous_seam, topo, af.axis, loops, start)
+    _, t_edge = _t(snapped_edge_seam, topo, af.axis, loops, start)
     common = t_val + t_curv + t_cross + t_axis
     return {
         "validate": t_val,
@@ -62,11 +54,11 @@ def stages(V, F) -> dict[str, float]:
         "cross+smooth": t_cross,
         "axis": t_axis,
         "seam edge-paper": t_edge_paper,
-        "seam continuous": t_circ + t_trace,
-        "seam edge": t_circ + t_guided,
+        "seam continuous": t_cont,
+        "seam edge": t_edge,
         "total edge-paper": common + t_edge_paper,
-        "total continuous": common + t_circ + t_trace,
-        "total edge": common + t_circ + t_guided,
+        "total continuous": common + t_cont,
+        "total edge": common + t_edge,
     }
 
 

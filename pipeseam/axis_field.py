@@ -64,6 +64,7 @@ def relative_matchings(cf: CrossField, root: int = 0) -> tuple[np.ndarray, int]:
     a : (n,) int in {0..3}
     odd : int, number of edges whose matching is off by an odd number of quarter turns
         (then the field does not split into two 2-RoSy fields)
+    flips : int, number of edges off by a half turn (the 2-RoSy fields change sign there)
     """
     topo = cf.frames.topo
     m, _ = cf.matchings()
@@ -85,7 +86,7 @@ def relative_matchings(cf: CrossField, root: int = 0) -> tuple[np.ndarray, int]:
     a = acc % 4
     i, j = topo.edges.T
     r = (a[i] - m - a[j]) % 4
-    return a, int(np.count_nonzero(r % 2))
+    return a, int(np.count_nonzero(r % 2)), int(np.count_nonzero(r == 2))
 
 
 def loop_to_loop_path(topo: MeshTopology, loops: list[np.ndarray], weights=None) -> np.ndarray:
@@ -126,7 +127,7 @@ def axis_field(cf: CrossField, loops: list[np.ndarray]) -> AxisField:
     frames = cf.frames
     topo = frames.topo
     V = topo.V
-    a, odd = relative_matchings(cf, root=0)
+    a, odd, flips = relative_matchings(cf, root=0)
     psi1 = cf.phi + a * QUARTER
     u1 = frames.vector(psi1)
     u2 = frames.vector(psi1 + QUARTER)
@@ -139,7 +140,12 @@ def axis_field(cf: CrossField, loops: list[np.ndarray]) -> AxisField:
     k = int(np.argmin(xi))
     psi = psi1 + k * QUARTER
     axis = u2 if k else u1
-    axis = axis * _orientation(topo, loops, axis)[:, None]
+    if flips == 0:
+        # one continuous vector field: one sign, taken from the loop-to-loop path
+        tt = path_tangents(V, path)
+        axis = axis * (1.0 if (tt * axis[path]).sum() >= 0 else -1.0)
+    else:
+        axis = axis * _orientation(topo, loops, axis)[:, None]
     psi = np.arctan2((axis * frames.e2).sum(1), (axis * frames.e1).sum(1))
     circ = np.cross(frames.normals, axis)
     return AxisField(axis=axis, circumferential=circ, psi=psi, misalignment=xi, path=path, consistent=odd == 0)

@@ -224,19 +224,33 @@ class MeshTopology:
         return np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2)
 
     @cached_property
-    def _edge_index(self) -> tuple[np.ndarray, np.ndarray]:
+    def _edge_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         he = self.halfedges
-        lo = np.minimum(he[:, 0], he[:, 1])
-        hi = np.maximum(he[:, 0], he[:, 1])
-        key = lo * self.n_vertices + hi
-        uk, inv = np.unique(key, return_inverse=True)
-        edges = np.stack([uk // self.n_vertices, uk % self.n_vertices], axis=1)
-        return edges, inv.ravel()
+        n = self.n_vertices
+        key = np.minimum(he[:, 0], he[:, 1]) * n + np.maximum(he[:, 0], he[:, 1])
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        new = np.ones(len(ks), bool)
+        new[1:] = ks[1:] != ks[:-1]
+        ids = np.cumsum(new) - 1
+        inv = np.empty(len(ks), dtype=np.int64)
+        inv[order] = ids
+        uk = ks[new]
+        edges = np.stack([uk // n, uk % n], axis=1)
+        return edges, inv, order
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        return self._edge_index[0]
+
+    @cached_property
+    def halfedge_edge(self) -> np.ndarray:
+        return self._edge_index[1]
 
     @cached_property
     def _halfedge_order(self) -> np.ndarray:
         """Halfedges sorted by undirected edge (the two halves of an edge are adjacent)."""
-        return np.argsort(self.halfedge_edge, kind="stable")
+        return self._edge_index[2]
 
     @cached_property
     def edge_halfedges(self) -> np.ndarray:
@@ -252,14 +266,6 @@ class MeshTopology:
         second[1:] = ~first[1:] & first[:-1]
         out[es[second], 1] = order[second]
         return out
-
-    @cached_property
-    def edges(self) -> np.ndarray:
-        return self._edge_index[0]
-
-    @cached_property
-    def halfedge_edge(self) -> np.ndarray:
-        return self._edge_index[1]
 
     @cached_property
     def face_edges(self) -> np.ndarray:
@@ -349,24 +355,42 @@ class MeshTopology:
         return np.maximum(w, 1e-3 * np.abs(w).mean())
 
     @cached_property
+    def vertex_faces(self) -> sp.csr_matrix:
+        """(n, m) CSR incidence: ``indices[indptr[v]:indptr[v+1]]`` are the triangles at v."""
+        m = len(self.F)
+        return sp.csr_matrix(
+            (np.ones(3 * m), (self.F.ravel(), np.repeat(np.arange(m), 3))), shape=(self.n_vertices, m)
+        )
+
+    @cached_property
     def degree(self) -> np.ndarray:
         return np.diff(self.adjacency.indptr)
 
     def nonmanifold_vertices(self) -> np.ndarray:
-        """Vertices whose incident triangles form more than one fan (edges must be manifold)."""
+        """Vertices whose incident triangles form more than one fan (edges must be manifold).
+
+        Corners are chained around their vertex (corner at v in f -> the corner at v in the
+        triangle across f's edge leaving v); pointer doubling labels each fan by its last
+        corner (open fans) or its smallest corner (closed fans), and the fans at a vertex
+        are its distinct labels.
+        """
         F = self.F
-        m = len(F)
-        n = self.n_vertices
+        m3 = 3 * len(F)
         eh = self.edge_halfedges
         both = eh[(eh >= 0).all(1)]
-        h, t = both[:, 0], both[:, 1]
-        f_h, k_h = h // 3, h % 3
-        f_t, k_t = t // 3, t % 3
-        # halfedge h runs a -> b, its twin t runs b -> a: join the corners at a and at b
-        c1 = np.r_[f_h * 3 + k_h, f_h * 3 + (k_h + 1) % 3]
-        c2 = np.r_[f_t * 3 + (k_t + 1) % 3, f_t * 3 + k_t]
-        G = sp.coo_matrix((np.ones(len(c1)), (c1, c2)), shape=(3 * m, 3 * m))
-        ncomp, lab = connected_components(G, directed=False)
-        fans = sp.csr_matrix((np.ones(3 * m), (F.ravel(), lab)), shape=(n, ncomp))
-        fans.sum_duplicates()
-        return np.flatnonzero(np.diff(fans.indptr) > 1)
+        twin = np.arange(m3)
+        twin[both[:, 0]] = both[:, 1]
+        twin[both[:, 1]] = both[:, 0]
+        c = np.arange(m3)
+        has = twin != c
+        nxt = c.copy()
+        t = twin[has]
+        nxt[has] = 3 * (t // 3) + (t % 3 + 1) % 3
+        ptr, mn = nxt.copy(), np.minimum(c, nxt)
+        steps = int(np.ceil(np.log2(max(int(self.degree.max()), 2)))) + 2
+        for _ in range(steps):
+            mn = np.minimum(mn, mn[ptr])
+            ptr = ptr[ptr]
+        label = np.where(nxt[ptr] == ptr, ptr, mn)
+        fans = np.bincount(F.ravel()[label == c], minlength=self.n_vertices)
+        return np.flatnonzero(fans > 1)

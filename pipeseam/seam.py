@@ -26,7 +26,7 @@ from pipeseam.smoothing import (
 from pipeseam.streamline import seam_level_curve
 from pipeseam.tracing import face_directions, trace_streamline
 
-__all__ = ["Seam", "FieldResult", "solve_seam", "estimate_axis_field"]
+__all__ = ["FieldResult", "Seam", "continuous_seam", "estimate_axis_field", "snapped_edge_seam", "solve_seam"]
 
 log = logging.getLogger("pipeseam")
 
@@ -136,6 +136,40 @@ def estimate_axis_field(
     return FieldResult(None, order[-1], hist, curv, umbilical)
 
 
+def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: float, weight, use_trace=True):
+    """The seam curve: a face-by-face trace guides a band solve of the streamline function."""
+    try:
+        sl = trace_streamline(topo, face_directions(topo, axis), start, loops[1])
+        guide = np.unique(topo.F[sl.faces])
+        sl = sl.snapped(topo)
+    except SeamError:
+        sl = None
+        guide = edge_only_seam(topo, axis, start, loops[1], weight)
+    return seam_level_curve(topo, axis, loops, start, guide, anisotropy, trace=sl if use_trace else None)
+
+
+def continuous_seam(
+    topo: MeshTopology, axis: np.ndarray, loops, start: int, anisotropy: float = 100.0, weight=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous seam (7.2) inserted into the mesh: ``(V2, F2, path)``; raises SeamError."""
+    _, curve, kind = _streamline_curve(topo, axis, loops, start, anisotropy, weight)
+    try:
+        return insert_polyline(topo, curve.nodes, curve.t, curve.faces)
+    except SeamError:
+        if kind != "trace":
+            raise
+    _, curve, _ = _streamline_curve(topo, axis, loops, start, anisotropy, weight, use_trace=False)
+    return insert_polyline(topo, curve.nodes, curve.t, curve.faces)
+
+
+def snapped_edge_seam(
+    topo: MeshTopology, axis: np.ndarray, loops, start: int, anisotropy: float = 100.0, weight=None
+) -> np.ndarray:
+    """Edge-only seam hugging the continuous seam's streamline function; raises SeamError."""
+    circ, _, _ = _streamline_curve(topo, axis, loops, start, anisotropy, weight)
+    return guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)
+
+
 def solve_seam(
     vertices,
     faces,
@@ -209,25 +243,11 @@ def solve_seam(
     mesh = (V, F)
     if used in ("continuous", "edge"):
         try:
-            try:
-                sl = trace_streamline(topo, face_directions(topo, axis), start, loops[1])
-                guide = np.unique(F[sl.faces])
-                sl = sl.snapped(topo)
-            except SeamError:
-                sl = None
-                guide = edge_only_seam(topo, axis, start, loops[1], weight)
-            circ, curve, kind = seam_level_curve(topo, axis, loops, start, guide, anisotropy, trace=sl)
             if used == "continuous":
-                try:
-                    V2, F2, path = insert_polyline(topo, curve.nodes, curve.t, curve.faces)
-                except SeamError:
-                    if kind != "trace":
-                        raise
-                    _, curve, kind = seam_level_curve(topo, axis, loops, start, guide, anisotropy)
-                    V2, F2, path = insert_polyline(topo, curve.nodes, curve.t, curve.faces)
+                V2, F2, path = continuous_seam(topo, axis, loops, start, anisotropy, weight)
                 mesh = (V2, F2)
             else:
-                path = guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)
+                path = snapped_edge_seam(topo, axis, loops, start, anisotropy, weight)
         except SeamError as exc:
             msg = f"the {used} seam failed ({exc}); used the plain Dijkstra contingency"
             log.warning(msg)

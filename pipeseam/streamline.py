@@ -481,8 +481,8 @@ def seam_level_curve(
 ):
     """The streamline through ``start``: solved on a band around ``guide``, else on the face.
 
-    The band starts ``rings`` vertex rings wide on each side of the guide path (default a
-    twelfth of the loop's vertex count, at least 8) and doubles while the traced curve comes
+    The band starts ``rings`` vertex rings wide on each side of the guide path (default 12)
+    and doubles while the traced curve comes
     within a third of that of the band's sides; when the band would cover most of the face,
     or is not a disc, the whole face is solved (the periodic function).
 
@@ -497,7 +497,7 @@ def seam_level_curve(
     path : LevelPath or Streamline, with ``nodes``, ``t``, ``faces``, ``points``
     kind : "level" or "trace"
     """
-    r = max(8, int(np.ceil(len(loops[0]) / 12))) if rings is None else int(rings)
+    r = 12 if rings is None else int(rings)
     circ = lvl = None
     for _ in range(3):
         res = band_function(topo, axis, loops, start, guide, r, anisotropy)

@@ -76,7 +76,8 @@ def face_directions(topo: MeshTopology, axis: np.ndarray) -> np.ndarray:
 
 def _first_face(topo: MeshTopology, v: int, d: np.ndarray, exclude: int = -1) -> int:
     """The triangle at vertex ``v`` whose corner wedge holds direction ``d``."""
-    faces = np.flatnonzero((topo.F == v).any(1))
+    vf = topo.vertex_faces
+    faces = vf.indices[vf.indptr[v] : vf.indptr[v + 1]]
     faces = faces[faces != exclude]
     best, score = int(faces[0]), -np.inf
     for f in faces:
@@ -99,10 +100,30 @@ def _first_face(topo: MeshTopology, v: int, d: np.ndarray, exclude: int = -1) ->
     return best
 
 
+def _face_frames(topo: MeshTopology, face_dir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-triangle 2-D corner coordinates (m, 3, 2) and directions (m, 2) in its own plane."""
+    V, F = topo.V, topo.F
+    o = V[F[:, 0]]
+    e1 = V[F[:, 1]] - o
+    l1 = np.linalg.norm(e1, axis=1)
+    ex = e1 / l1[:, None]
+    ey = np.cross(topo.face_normals, ex)
+    e2 = V[F[:, 2]] - o
+    C = np.zeros((len(F), 3, 2))
+    C[:, 1, 0] = l1
+    C[:, 2, 0] = (e2 * ex).sum(1)
+    C[:, 2, 1] = (e2 * ey).sum(1)
+    D = np.stack([(face_dir * ex).sum(1), (face_dir * ey).sum(1)], axis=1)
+    return C, D
+
+
 def trace_streamline(
     topo: MeshTopology, face_dir: np.ndarray, start: int, target_loop: np.ndarray, max_steps: int | None = None
 ) -> Streamline:
     """Trace the field ``face_dir`` (m, 3) from vertex ``start`` until it leaves through ``target_loop``.
+
+    Each step is done in the triangle's own 2-D frame with plain floats (the loop runs over
+    the path, not the mesh).
 
     Raises
     ------
@@ -113,65 +134,82 @@ def trace_streamline(
     V, F = topo.V, topo.F
     fe = topo.face_edges
     ef = topo.edge_faces
+    E = topo.edges
+    C, D = _face_frames(topo, face_dir)
     in_b = np.zeros(topo.n_vertices, bool)
     in_b[target_loop] = True
+    bnd = topo.boundary_vertex_mask
     steps = 2 * len(F) if max_steps is None else int(max_steps)
-    p = V[start].copy()
-    f = _first_face(topo, start, face_dir[np.flatnonzero((F == start).any(1))].mean(0))
+    vf = topo.vertex_faces
+    f = _first_face(topo, start, face_dir[vf.indices[vf.indptr[start] : vf.indptr[start + 1]]].mean(0))
+    k0 = int(np.flatnonzero(F[f] == start)[0])
+    q = C[f, k0].tolist()
     entry = -1
-    pts, faces = [p.copy()], []
+    faces: list[int] = []
     nodes, ts = [int(start)], [0.0]
     nv = topo.n_vertices
 
     def done():
-        return Streamline(np.asarray(pts), np.asarray(faces, dtype=np.int64), np.asarray(nodes), np.asarray(ts))
+        nd = np.asarray(nodes)
+        tt = np.asarray(ts)
+        on = nd >= nv
+        ee = E[np.maximum(nd - nv, 0)]
+        pts = np.where(on[:, None], (1 - tt)[:, None] * V[ee[:, 0]] + tt[:, None] * V[ee[:, 1]], V[np.minimum(nd, nv - 1)])
+        return Streamline(pts, np.asarray(faces, dtype=np.int64), nd, tt)
 
     for _ in range(steps):
-        d = face_dir[f]
-        n = topo.face_normals[f]
-        best_t, best_e, best_s = np.inf, -1, 0.5
+        dx, dy = D[f].tolist()
+        cs = C[f].tolist()
+        fes = fe[f].tolist()
+        best_t, best_k, best_s = np.inf, -1, 0.5
+        qx, qy = q
         for k in range(3):
-            e = fe[f, k]
-            if e == entry:
+            if fes[k] == entry:
                 continue
-            a, b = V[F[f, k]], V[F[f, (k + 1) % 3]]
-            # p + t d = a + s (b - a), in the triangle's plane
-            eb = b - a
-            den = np.cross(d, eb) @ n
+            ax, ay = cs[k]
+            bx, by = cs[(k + 1) % 3]
+            ebx, eby = bx - ax, by - ay
+            den = dx * eby - dy * ebx
             if abs(den) < 1e-300:
                 continue
-            t = np.cross(a - p, eb) @ n / den
-            s = np.cross(a - p, d) @ n / den
-            if t > 1e-12 * topo.mean_edge_length and -1e-9 <= s <= 1 + 1e-9 and t < best_t:
-                best_t, best_e, best_s = t, e, (s if F[f, k] == topo.edges[e, 0] else 1 - s)
-        if best_e < 0:
+            wx, wy = ax - qx, ay - qy
+            t = (wx * eby - wy * ebx) / den
+            sk = (wx * dy - wy * dx) / den
+            if t > 1e-12 * topo.mean_edge_length and -1e-9 <= sk <= 1 + 1e-9 and t < best_t:
+                best_t, best_k, best_s = t, k, sk
+        if best_k < 0:
             raise SeamError(f"the streamline stalls in triangle {int(f)}")
         faces.append(f)
-        i, j = topo.edges[best_e]
-        if best_s < 1e-7 or best_s > 1 - 1e-7:
+        e = fes[best_k]
+        i, j = int(E[e, 0]), int(E[e, 1])
+        # s along the edge's own direction (i -> j)
+        se = best_s if int(F[f, best_k]) == i else 1.0 - best_s
+        if se < 1e-7 or se > 1 - 1e-7:
             # through a corner: go on in the triangle whose corner wedge holds the direction
-            v = int(i if best_s < 0.5 else j)
-            p = V[v].copy()
-            pts.append(p.copy())
+            v = i if se < 0.5 else j
             nodes.append(v)
             ts.append(0.0)
             if in_b[v]:
                 return done()
-            if topo.boundary_vertex_mask[v]:
+            if bnd[v]:
                 raise SeamError("the streamline leaves the face through the loop it started from")
-            f = _first_face(topo, v, d, exclude=f)
+            f = _first_face(topo, v, face_dir[f], exclude=f)
+            q = C[f, int(np.flatnonzero(F[f] == v)[0])].tolist()
             entry = -1
             continue
-        # the exact point on the edge (no drift off the surface)
-        p = (1 - best_s) * V[i] + best_s * V[j]
-        pts.append(p.copy())
-        nodes.append(nv + int(best_e))
-        ts.append(float(best_s))
-        nxt = ef[best_e]
-        if nxt[1] < 0:
+        nodes.append(nv + e)
+        ts.append(float(se))
+        g0, g1 = ef[e]
+        if g1 < 0:
             if in_b[i] and in_b[j]:
                 return done()
             raise SeamError("the streamline leaves the face through the loop it started from")
-        f = int(nxt[0] if nxt[1] == f else nxt[1])
-        entry = best_e
+        g = int(g0 if g1 == f else g1)
+        kg = int(np.flatnonzero(fe[g] == e)[0])
+        # position on side kg of g (corner kg -> kg+1 runs the other way round)
+        sg = se if int(F[g, kg]) == i else 1.0 - se
+        a2, b2 = C[g, kg], C[g, (kg + 1) % 3]
+        q = (a2 + sg * (b2 - a2)).tolist()
+        f = g
+        entry = e
     raise SeamError(f"the streamline did not reach the other loop within {steps} triangles")

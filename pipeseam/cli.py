@@ -76,6 +76,8 @@ class _RichProgress:
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         if not self.started:
+            if stage != "solve" or total < 2:  # a bar only for models with several faces
+                return
             self.bar.start()
             self.started = True
         if stage not in self.tasks:
@@ -169,7 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 from .occ.io import read_shape  # noqa: F401 - fail early on missing OCP
 
-                bar = _RichProgress()
+                # on a terminal only: elsewhere a transient bar leaves blank lines
+                bar = _RichProgress() if sys.stderr.isatty() else None
             except ImportError:  # rich missing: no bar
                 bar = None
         t0 = time.perf_counter()

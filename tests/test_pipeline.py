@@ -162,11 +162,11 @@ def test_unsolvable_face_is_kept_and_others_seamed(monkeypatch):
     real = pipeline._solve_face
     calls = []
 
-    def flaky(fm, role, method, next_id):
+    def flaky(fm, role, method, next_id, seed=None):
         calls.append(fm.index)
         if len(calls) == 1:
             raise SeamError("no path between the loops (test)")
-        return real(fm, role, method, next_id)
+        return real(fm, role, method, next_id, seed)
 
     monkeypatch.setattr(pipeline, "_solve_face", flaky)
     new, report = pipeline.add_seams_to_shape(fixture("hollow_pipe").shape)

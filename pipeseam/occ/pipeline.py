@@ -101,8 +101,39 @@ def _polyline_list(poly: np.ndarray) -> list[list[float]]:
     return [[float(x) for x in p] for p in np.asarray(poly, dtype=float)]
 
 
-def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int) -> tuple:
-    """Refine and solve one pipe face; returns (polylines, method used, evidence)."""
+def _insert_on_loop(V: np.ndarray, F: np.ndarray, loop: np.ndarray, p: np.ndarray,
+                    snap: float = 0.05) -> tuple[np.ndarray, np.ndarray, int]:
+    """Make ``p`` (a point on a loop chord) a vertex of the mesh, splitting the boundary
+    triangle at that chord in two; within ``snap`` (fraction of the chord) of a loop node,
+    that node is used instead.  Returns the new ``(V, F)`` and the vertex index."""
+    a, b = loop, np.roll(loop, -1)
+    pa, d = V[a], V[b] - V[a]
+    t = np.clip(np.einsum("ij,ij->i", p - pa, d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+    k = int(np.argmin(np.linalg.norm(pa + t[:, None] * d - p, axis=1)))
+    if t[k] < snap:
+        return V, F, int(a[k])
+    if t[k] > 1.0 - snap:
+        return V, F, int(b[k])
+    ia, ib = int(a[k]), int(b[k])
+    hit = np.flatnonzero((F == ia).any(axis=1) & (F == ib).any(axis=1))
+    if len(hit) != 1:
+        return V, F, int(a[k] if t[k] < 0.5 else b[k])
+    tri = F[hit[0]].tolist()
+    r = next(i for i in range(3) if {tri[i], tri[(i + 1) % 3]} == {ia, ib})
+    x, y, c = tri[r], tri[(r + 1) % 3], tri[(r + 2) % 3]
+    n = len(V)
+    F2 = np.vstack([np.delete(F, hit[0], axis=0), [[x, n, c], [n, y, c]]])
+    return np.vstack([V, p]), F2, n
+
+
+def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int,
+                seed: tuple[int, np.ndarray] | None = None) -> tuple:
+    """Refine and solve one pipe face.
+
+    ``seed`` is ``(end, point)``: start the seam at ``point`` on end loop ``end`` (0 or 1
+    of ``role.end_loops``), where a connected face's seam ended.  Returns the polylines,
+    the method used, the evidence and the end loop the seam started on.
+    """
     from ..seam import solve_seam
 
     ev: dict = {}
@@ -123,11 +154,50 @@ def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int) -> tupl
     ev.update({"vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
                "min_angle_deg": round(float(ang.min()), 2) if len(ang) else 0.0})
     ends = role.end_loops or (0, 1)
-    seam = solve_seam(mesh.vertices, mesh.faces, method=method,
-                      start=_start_vertex(mesh, ends[0]))
+    V, F = mesh.vertices, mesh.faces
+    if seed is not None:
+        first = seed[0]
+        V, F, start = _insert_on_loop(V, F, mesh.loops[ends[first]].nodes, seed[1])
+        ev["start"] = "where the connected face's seam ends"
+    else:
+        first, start = 0, _start_vertex(mesh, ends[0])
+    seam = solve_seam(V, F, method=method, start=start)
     ev.update({"init": seam.init, "singularities": [int(s) for s in seam.singularities],
                "seam_warnings": list(seam.warnings)})
-    return [np.asarray(p, dtype=float) for p in seam.polylines], seam.method, ev
+    return [np.asarray(p, dtype=float) for p in seam.polylines], seam.method, ev, first
+
+
+def _chain_order(fms: list[FaceMesh], roles: list[FaceRole], todo: list[int]) -> list[int]:
+    """``todo`` ordered so that each face follows a connected one where possible
+    (breadth first over shared end loops, lowest index first)."""
+    keys = {i: _end_keys(fms[i], roles[i]) for i in todo}
+    by_key: dict[frozenset, list[int]] = {}
+    for i, ks in keys.items():
+        for k in ks:
+            by_key.setdefault(k, []).append(i)
+    order, seen = [], set()
+    for root in todo:
+        if root in seen:
+            continue
+        queue = [root]
+        seen.add(root)
+        while queue:
+            i = queue.pop(0)
+            order.append(i)
+            for k in keys[i]:
+                for j in by_key[k]:
+                    if j not in seen:
+                        seen.add(j)
+                        queue.append(j)
+    return order
+
+
+def _end_keys(fm: FaceMesh, role: FaceRole) -> list[frozenset]:
+    """Model-wide identity of the face's two end loops (their nodes' global ids)."""
+    if len(fm.loops) != 2:
+        return []
+    ends = role.end_loops or (0, 1)
+    return [frozenset(fm.node_global[fm.loops[k].nodes].tolist()) for k in ends]
 
 
 def run_pipeline(
@@ -178,15 +248,21 @@ def run_pipeline(
                       default=0)
     seams: dict[int, list[np.ndarray]] = {}
     t_refine = t_solve = 0.0
-    for k, i in enumerate(todo):
+    seam_points: dict[frozenset, np.ndarray] = {}  # shared end loop -> where a seam meets it
+    for k, i in enumerate(_chain_order(fms, roles, todo)):
         report_progress("solve", k, len(todo))
         fm, entry = fms[i], entries[i]
         if len(fm.loops) > 2:
             entry["note"] = HOLES_NOTE
             continue
+        keys = _end_keys(fm, roles[i])
+        seed = next(((e, seam_points[key]) for e, key in enumerate(keys) if key in seam_points),
+                    None)
         t1 = time.perf_counter()
         try:
-            polys, used, ev = _solve_face(fm, roles[i], method, next_id)
+            polys, used, ev, first = _solve_face(fm, roles[i], method, next_id, seed)
+            seam_points.setdefault(keys[first], polys[0][0])
+            seam_points.setdefault(keys[1 - first], polys[0][-1])
             next_id += int(ev.get("vertices", 0))
         except (MeshError, SeamError, RefineError, ValueError) as exc:
             entry["note"] = f"seam not solved: {exc}"

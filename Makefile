@@ -22,7 +22,10 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)
+	$(PY) -m pip install --quiet libigl
 	$(PY) benchmarks/bench_core.py
+	$(PY) benchmarks/quality_core.py
+	$(PY) benchmarks/bench_brep.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check pipeseam tests benchmarks examples

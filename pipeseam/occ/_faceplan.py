@@ -290,30 +290,67 @@ def fit_cut(
     pts = np.asarray(points, dtype=float)
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     spacing = float(seg.mean()) if len(seg) else 0.0
-    keep = [
-        i
-        for i in range(1, len(pts) - 1)
-        if min(np.linalg.norm(pts[i] - p_a), np.linalg.norm(pts[i] - p_b))
-        > max(2 * tol, 0.3 * spacing)
-    ]
-    pts = np.vstack([p_a, pts[keep], p_b])
     u0, u1, v0, v1 = BRepTools.UVBounds_s(info.face)
     periods = list(info.periods())
     if periods[0] is None and info.gsurf.IsUPeriodic():
         periods[0] = info.gsurf.UPeriod()  # e.g. a torus elbow: u periodic, face not closed
     if periods[1] is None and info.gsurf.IsVPeriodic():
         periods[1] = info.gsurf.VPeriod()
-    uv = project_polyline(info.gsurf, pts, min(tol, 1e-6), tuple(periods), (u0, u1, v0, v1))
+    inside = _classifier(info, (u0, u1, v0, v1))
+    uv_all = project_polyline(info.gsurf, pts, min(tol, 1e-6), tuple(periods), (u0, u1, v0, v1))
+    d_end = np.minimum(np.linalg.norm(pts - p_a, axis=1), np.linalg.norm(pts - p_b, axis=1))
+    radius = max(2 * tol, 0.3 * spacing)
+    # interior points: away from the ends and inside the face (tessellation noise can
+    # put points just beyond a loop, and the fit would then cross it)
+    keep = [i for i in range(1, len(pts) - 1) if d_end[i] > radius and inside(uv_all[i], True)]
+    sel = np.vstack([p_a, pts[keep], p_b])
+    uv = np.vstack([uv_all[:1], uv_all[keep], uv_all[-1:]])
     uv[0] = uv_a + nearest_shift(info, uv[1 if len(uv) > 2 else 0] - uv_a)
     uv[-1] = uv_b + nearest_shift(info, uv[-2 if len(uv) > 2 else -1] - uv_b)
     if len(uv) == 2:
         uv[-1] = uv_b + nearest_shift(info, uv[0] - uv_b)
-    par = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    par = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(sel, axis=0), axis=1))])
     if par[-1] <= 0:
         raise WriteBackError("degenerate seam polyline")
+    if len(uv) > 2:  # straight fillers from each end to its first kept point
+        w = np.linspace(0.0, 1.0, 5)[1:-1, None]
+        head_uv, tail_uv = uv[0] + w * (uv[1] - uv[0]), uv[-2] + w * (uv[-1] - uv[-2])
+        head_t, tail_t = (
+            par[0] + w[:, 0] * (par[1] - par[0]),
+            par[-2] + w[:, 0] * (par[-1] - par[-2]),
+        )
+        uv = np.vstack([uv[:1], head_uv, uv[1:-1], tail_uv, uv[-1:]])
+        par = np.concatenate([par[:1], head_t, par[1:-1], tail_t, par[-1:]])
     metric = _metric(info.gsurf, uv[len(uv) // 2])
-    curve = fit_pcurve(uv, par, 0.25 * tol / metric)
-    return curve, float(curve.LastParameter()), uv
+    tol2d = 0.25 * tol / metric
+    for _attempt in range(4):
+        curve = fit_pcurve(uv, par, tol2d)
+        f, l_ = curve.FirstParameter(), curve.LastParameter()
+        ts = np.linspace(f, l_, 203)[1:-1]
+        if all(inside(uv_of(curve, t), strict=False) for t in ts):
+            return curve, float(l_), uv
+        tol2d /= 4
+    raise WriteBackError("the seam's pcurve leaves the face near a loop")
+
+
+def _classifier(info: FaceInfo, box):
+    """``inside(uv, strict)``: is a parameter point in the face (modulo its periods)?"""
+    from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
+    from OCP.TopAbs import TopAbs_IN, TopAbs_ON
+
+    fc = BRepTopAdaptor_FClass2d(info.face, 1e-9)
+    lows = (box[0], box[2])
+    periods = info.periods()
+
+    def inside(uv: np.ndarray, strict: bool) -> bool:
+        q = np.array(uv, dtype=float)
+        for k, per in enumerate(periods):
+            if per:
+                q[k] = lows[k] + (q[k] - lows[k]) % per
+        state = fc.Perform(gp_Pnt2d(float(q[0]), float(q[1])))
+        return state == TopAbs_IN or (not strict and state == TopAbs_ON)
+
+    return inside
 
 
 def offset_cut(

@@ -11,7 +11,7 @@ from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepLib import BRepLib
 from OCP.Geom import Geom_Surface
-from OCP.Geom2d import Geom2d_BSplineCurve, Geom2d_Curve
+from OCP.Geom2d import Geom2d_BSplineCurve, Geom2d_Curve, Geom2d_TrimmedCurve
 from OCP.Geom2dAPI import Geom2dAPI_Interpolate, Geom2dAPI_PointsToBSpline
 from OCP.GeomAbs import GeomAbs_C2
 from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
@@ -126,8 +126,19 @@ def fit_pcurve(uv: np.ndarray, params: np.ndarray, tol2d: float) -> Geom2d_BSpli
         for i, t in enumerate(params):
             par.SetValue(i + 1, float(t))
         curve = Geom2dAPI_PointsToBSpline(_arr2d(uv), par, 3, 8, GeomAbs_C2, tol2d).Curve()
+    # move the ends onto the exact points by a correction spread linearly over all poles
+    # (moving only the end poles would put a hook at the ends that can cross the loop)
+    n = curve.NbPoles()
+    p0, p1 = curve.Pole(1), curve.Pole(n)
+    d0 = uv[0] - np.array([p0.X(), p0.Y()])
+    d1 = uv[-1] - np.array([p1.X(), p1.Y()])
+    for i in range(1, n + 1):
+        w = (i - 1) / max(n - 1, 1)
+        p = curve.Pole(i)
+        q = np.array([p.X(), p.Y()]) + (1 - w) * d0 + w * d1
+        curve.SetPole(i, gp_Pnt2d(float(q[0]), float(q[1])))
     curve.SetPole(1, gp_Pnt2d(float(uv[0, 0]), float(uv[0, 1])))
-    curve.SetPole(curve.NbPoles(), gp_Pnt2d(float(uv[-1, 0]), float(uv[-1, 1])))
+    curve.SetPole(n, gp_Pnt2d(float(uv[-1, 0]), float(uv[-1, 1])))
     return curve
 
 
@@ -157,9 +168,13 @@ def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: floa
         return uv_of(c2d, t - period) + jump
 
     ts = np.linspace(a, b, 9)
-    if c2d.IsPeriodic() or (c2d.LastParameter() >= b and c2d.FirstParameter() <= a):
-        if all(np.linalg.norm(uv_of(c2d, t) - wanted(t)) < 1e-9 for t in ts):
-            return rebased(c2d, a, b)
+    candidates = [c2d]
+    if isinstance(c2d, Geom2d_TrimmedCurve):
+        candidates.append(c2d.BasisCurve())  # e.g. a trimmed line continues as the line
+    for cand in candidates:
+        if cand.IsPeriodic() or (cand.LastParameter() >= b and cand.FirstParameter() <= a):
+            if all(np.linalg.norm(uv_of(cand, t) - wanted(t)) < 1e-9 for t in ts):
+                return rebased(cand, a, b)
     if np.linalg.norm(jump) < 1e-12 and hasattr(c2d, "SetPeriodic") and not c2d.IsPeriodic():
         copy = c2d.Copy()
         try:

@@ -145,7 +145,21 @@ def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: f
     except SeamError:
         sl = None
         guide = edge_only_seam(topo, axis, start, loops[1], weight)
-    return seam_level_curve(topo, axis, loops, start, guide, anisotropy, trace=sl if use_trace else None)
+    circ, curve, kind = seam_level_curve(topo, axis, loops, start, guide, anisotropy, trace=sl if use_trace else None)
+    # the band's sides force a loop-to-loop curve even for a field that does not run from
+    # loop to loop: accept the curve only if it follows the field
+    seg = np.diff(curve.points, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    keep = length > 0
+    fd = face_directions(topo, axis)[curve.faces[keep]]
+    cos2 = ((seg[keep] * fd).sum(1) / length[keep]) ** 2
+    mis = float(np.sum((1 - cos2) * length[keep]) / max(length[keep].sum(), 1e-300))
+    if mis > 0.25:
+        raise SeamError(
+            f"the seam curve does not follow the axis field (mean misalignment {mis:.2f}, "
+            "sin^2 of the angle): the face is probably not a pipe"
+        )
+    return circ, curve, kind
 
 
 def continuous_seam(

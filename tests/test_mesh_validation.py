@@ -162,3 +162,19 @@ def test_solve_seam_rejects_bad_start_and_method(tube):
         pipeseam.solve_seam(V, F, method="magic")
     with pytest.raises(ValueError, match="init must be one of"):
         pipeseam.solve_seam(V, F, init="magic")
+
+
+def test_handle_is_rejected():
+    """A torus with two holes has two loops but is not an annulus."""
+    na, nb = 12, 16
+    i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
+    u, v = 2 * np.pi * i / na, 2 * np.pi * j / nb
+    V = np.stack([(3 + np.cos(v)) * np.cos(u), (3 + np.cos(v)) * np.sin(u), np.sin(v)], -1).reshape(-1, 3)
+    idx = lambda a, b: (a % na) * nb + (b % nb)  # noqa: E731
+    F = []
+    for a in range(na):
+        for b in range(nb):
+            F += [[idx(a, b), idx(a + 1, b), idx(a + 1, b + 1)], [idx(a, b), idx(a + 1, b + 1), idx(a, b + 1)]]
+    F = np.delete(np.array(F), [0, 2 * (na // 2) * nb + nb], axis=0)  # two holes far apart
+    with pytest.raises(MeshError, match=r"1 handle"):
+        validate_mesh(V, F)

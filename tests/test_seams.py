@@ -168,3 +168,21 @@ def test_contingency_when_no_singularity_free_field(caplog):
     assert s.method == "dijkstra" and s.axis is None
     assert "contingency" in s.warnings[0] and "contingency" in caplog.text
     assert len(s.polylines) == 1 and len(s.polylines[0]) > 2
+
+
+def test_streamline_that_cannot_reach_the_other_loop_stops(pipe_cache):
+    """A circumferential field never reaches loop B: bounded trace, clear error, no partial seam."""
+    from pipeseam.errors import SeamError
+    from pipeseam.seam import continuous_seam
+    from pipeseam.tracing import face_directions, trace_streamline
+
+    p = pipe_cache("cylinder", 24, "jitter")
+    topo = MeshTopology(p.vertices, p.faces)
+    z = np.array([0.0, 0.0, 1.0])
+    circ = np.cross(z, topo.vertex_normals)
+    circ /= np.linalg.norm(circ, axis=1, keepdims=True)
+    start = int(topo.loops[0][0])
+    with pytest.raises(SeamError):
+        trace_streamline(topo, face_directions(topo, circ), start, topo.loops[1], max_steps=5000)
+    with pytest.raises(SeamError):
+        continuous_seam(topo, circ, topo.loops, start)

@@ -116,3 +116,16 @@ def test_bad_input_exit_2(case, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("pipeseam: error: "), res.stderr
     assert "Traceback" not in res.stderr
     assert not (tmp_path / "o.step").exists()
+
+
+@pytest.mark.parametrize("method", ["edge", "dijkstra"])
+def test_cli_methods_and_tolerance(method, tmp_path):
+    src = write_shape(fixture("hollow_pipe").shape, tmp_path / "pipe.step")
+    rep = tmp_path / "r.json"
+    assert main(["seam", str(src), "-o", str(tmp_path / "o.step"), "--report", str(rep),
+                 "--method", method, "--tolerance", "0.05", "--quiet"]) == 0
+    report = json.loads(rep.read_text())
+    assert report["method"] == method
+    pipes = [f for f in report["faces"] if f["role"] == "pipe"]
+    assert pipes and all(f["method"] in (method, "dijkstra") for f in pipes)
+    assert report["valid"]

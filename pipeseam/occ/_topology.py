@@ -232,9 +232,18 @@ def oriented_pieces(pieces: list[Piece], edge: TopoDS_Edge) -> list[TopoDS_Edge]
 
 
 def rebuild_face_edges(
-    face: TopoDS_Face, edges: TopTools_IndexedMapOfShape, pieces: dict[int, list[Piece]]
+    face: TopoDS_Face,
+    edges: TopTools_IndexedMapOfShape,
+    pieces: dict[int, list[Piece]],
+    alias: dict[int, tuple] | None = None,
 ) -> TopoDS_Face:
-    """A copy of ``face`` on the same surface with replaced edges swapped for their pieces."""
+    """A copy of ``face`` on the same surface with replaced edges swapped for their pieces.
+
+    ``alias`` maps the arcs of a merged loop to ``(merged index, merged edge)``: the
+    first arc met in a wire is replaced by all the merged edge's pieces, the others
+    are dropped.
+    """
+    alias = alias or {}
     fwd = TopoDS.Face_s(face.Oriented(TopAbs_FORWARD))
     loc = TopLoc_Location()
     surf = BRep_Tool.Surface_s(fwd, loc)
@@ -247,10 +256,19 @@ def rebuild_face_edges(
         wire = TopoDS_Wire()
         builder.MakeWire(wire)
         it = TopoDS_Iterator(exp.Current())
+        done: set[int] = set()
         while it.More():
             e = TopoDS.Edge_s(it.Value())
             idx = edges.FindIndex(e)
-            if idx in pieces:
+            if idx in alias:
+                mi, merged = alias[idx]
+                if mi not in done:
+                    done.add(mi)
+                    m = TopoDS.Edge_s(merged.Oriented(e.Orientation()))
+                    add_piece_pcurves(pieces[mi], m, fwd, new)
+                    for p in oriented_pieces(pieces[mi], m):
+                        builder.Add(wire, p)
+            elif idx in pieces:
                 if BRep_Tool.IsClosed_s(e, fwd):
                     raise WriteBackError("a split edge is a seam of a neighbouring face")
                 add_piece_pcurves(pieces[idx], e, fwd, new)

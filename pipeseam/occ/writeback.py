@@ -46,6 +46,7 @@ from ._faceplan import (
     offset_cut,
     snap_to_loop,
 )
+from ._merge import merged_loop_edge
 from ._patches import Cut, Plan, build_face
 from ._pcurve import edge_from_pcurve, fit_pcurve, uv_of
 from ._topology import (
@@ -264,13 +265,57 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
+def _merge_loops(plans, maps: _Maps, edges, removed: set[int]) -> dict[int, tuple]:
+    """Merge loops made of arcs of one circle whose inner vertices carry nothing else.
+
+    Replaces such loops in the plans by one closed edge (added to ``edges``), adds the
+    arcs to ``removed`` and returns ``{arc index: (merged index, merged edge)}``.
+    """
+    alias: dict[int, tuple] = {}
+    merged: dict[frozenset, TopoDS_Edge] = {}
+    for plan in plans.values():
+        for li, loop in enumerate(plan.info.loops):
+            if len(loop) < 2:
+                continue
+            idxs = frozenset(maps.edges.FindIndex(e) for e in loop)
+            if idxs not in merged:
+                verts = [v for e in loop for v in (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e))]
+                if not all(maps.vertex_edges(v) <= idxs | removed for v in verts):
+                    continue
+                fids = sorted(set().union(*(maps.edge_faces(maps.edges.FindKey(i)) for i in idxs)))
+                faces = [
+                    TopoDS.Face_s(maps.faces.FindKey(f + 1).Oriented(TopAbs_FORWARD)) for f in fids
+                ]
+                periods = {k: plans[f].info.period for k, f in enumerate(fids) if f in plans}
+                try:
+                    m = merged_loop_edge(loop, faces, periods)
+                except _errors():
+                    m = None
+                if m is None:
+                    continue
+                merged[idxs] = m
+                mi = edges.Add(m)
+                for i in idxs:
+                    alias[i] = (mi, m)
+            m = merged[idxs]
+            first = next(e for e in loop if maps.edges.FindIndex(e) == min(idxs))
+            # the merged edge runs in the sense of its first arc (FORWARD)
+            ref = TopoDS.Edge_s(first)
+            plan.info.loops[li] = [TopoDS.Edge_s(m.Oriented(ref.Orientation()))]
+            removed |= idxs
+    return alias
+
+
 def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
         excluded.add(idx)
     failed: dict[int, str] = {}
-    reg = Registry(maps.edges, maps.vertices, tol)
+    removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
+    edges = _index_map(shape, TopAbs_EDGE)  # the input's edges, then merged loop edges
+    alias = _merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
+    reg = Registry(edges, maps.vertices, tol)
     _register_cuts(plans, reg, mode, tol)
     for plan in plans.values():
         try:
@@ -279,7 +324,6 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             failed[plan.index] = f"seam fit failed: {_why(exc)}"
     if failed:
         return None, failed
-    removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
     keys = [k for p in plans.values() for c in p.cuts for k in c.keys]
     used = reg.used_vertices(keys)
     loop_edges: dict[int, TopoDS_Edge] = {}
@@ -287,7 +331,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     for plan in plans.values():
         for loop in plan.info.loops + plan.info.holes:
             for e in loop:
-                idx = maps.edges.FindIndex(e)
+                idx = edges.FindIndex(e)
                 loop_edges[idx] = TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD))
                 owners.setdefault(idx, set()).add(plan.index)
     pieces = {}
@@ -316,13 +360,18 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             replace[plan.index + 1] = new
         except _errors() as exc:
             failed[plan.index] = f"write-back failed: {_why(exc)}"
-    neighbours = set()
+    originals: dict[int, list[int]] = {}  # edge index (merged too) -> input edge indices
     for idx in pieces:
-        neighbours |= maps.edge_faces(maps.edges.FindKey(idx))
+        originals[idx] = [i for i, (m, _) in alias.items() if m == idx] or [idx]
+    face_sets = {
+        idx: set().union(*(maps.edge_faces(maps.edges.FindKey(i)) for i in orig))
+        for idx, orig in originals.items()
+    }
+    neighbours = set().union(*face_sets.values()) if face_sets else set()
     for g in sorted(neighbours - set(plans)):
         face = TopoDS.Face_s(maps.faces.FindKey(g + 1))
         try:
-            new = rebuild_face_edges(face, maps.edges, pieces)
+            new = rebuild_face_edges(face, edges, pieces, alias)
             if not BRepCheck_Analyzer(new).IsValid():
                 raise WriteBackError(f"neighbouring face {g} became invalid")
             a0, a1 = _area(face), _area(new)
@@ -331,7 +380,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
             replace[g + 1] = [new]
         except _errors() as exc:
             for idx in pieces:
-                if g in maps.edge_faces(maps.edges.FindKey(idx)):
+                if g in face_sets[idx]:
                     for o in owners[idx]:
                         failed[o] = f"write-back failed: {_why(exc)}"
     if failed:

@@ -1,0 +1,115 @@
+"""Merging a loop made of several arcs of one circle into one closed edge.
+
+Fused primitives (a bend built from a cylinder and a torus, fused) have loops split at
+the other face's native seam vertex. When both native seams are being replaced, those
+vertices carry nothing any more; merging the arcs into one closed edge lets the loop be
+split at the new seam points only, so ``split`` patches keep four sides.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.Geom import Geom_Circle, Geom_TrimmedCurve
+from OCP.Geom2d import Geom2d_TrimmedCurve
+from OCP.TopAbs import TopAbs_FORWARD
+from OCP.TopLoc import TopLoc_Location
+from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
+
+from ._faceplan import first_last
+from ._pcurve import uv_of
+
+__all__ = ["merged_loop_edge"]
+
+
+def _circle(edge: TopoDS_Edge):
+    loc = TopLoc_Location()
+    f, l_ = BRep_Tool.Range_s(edge)
+    curve = BRep_Tool.Curve_s(edge, loc, f, l_)
+    if isinstance(curve, Geom_TrimmedCurve):
+        curve = curve.BasisCurve()
+    if not isinstance(curve, Geom_Circle):
+        return None
+    circ = curve.Circ().Transformed(loc.Transformation())
+    return curve, loc, circ
+
+
+def _same_circle(a, b) -> bool:
+    pa, pb = a.Position(), b.Position()
+    tol = 1e-9 * max(1.0, a.Radius())
+    return (
+        abs(a.Radius() - b.Radius()) <= tol
+        and pa.Location().Distance(pb.Location()) <= tol
+        and pa.Direction().IsEqual(pb.Direction(), 1e-9)
+        and pa.XDirection().IsEqual(pb.XDirection(), 1e-9)
+    )
+
+
+def merged_loop_edge(
+    loop: list[TopoDS_Edge],
+    faces: list[TopoDS_Face],
+    periods: dict[int, np.ndarray],
+) -> TopoDS_Edge | None:
+    """One closed edge on the circle of a loop's arcs, with pcurves on ``faces``; or None.
+
+    Parameters
+    ----------
+    loop : list of TopoDS_Edge
+        The loop's edges (oriented as in one face's wire), two or more.
+    faces : list of TopoDS_Face
+        Every face that uses the loop's edges (FORWARD); the merged edge gets a pcurve
+        on each, continuing the first arc's pcurve (lines and periodic curves only).
+    periods : dict
+        ``id``-free lookup: position in ``faces`` -> period vector allowed as a shift
+        between the arcs' pcurves (zero for faces that are not being seamed).
+
+    Returns
+    -------
+    TopoDS_Edge or None
+        FORWARD in the circle's sense, its vertex the first arc's first vertex.
+    """
+    circles = [_circle(e) for e in loop]
+    if any(c is None for c in circles):
+        return None
+    if not all(_same_circle(circles[0][2], c[2]) for c in circles[1:]):
+        return None
+    ranges = [BRep_Tool.Range_s(e) for e in loop]
+    if abs(sum(b - a for a, b in ranges) - 2 * np.pi) > 1e-9:
+        return None
+    e1 = TopoDS.Edge_s(loop[0].Oriented(TopAbs_FORWARD))
+    a1 = ranges[0][0]
+    pcurves = []
+    for k, face in enumerate(faces):
+        c1 = BRep_Tool.CurveOnSurface_s(e1, face, 0.0, 0.0)
+        if c1 is None:
+            return None
+        if isinstance(c1, Geom2d_TrimmedCurve):
+            c1 = c1.BasisCurve()
+        if not (c1.IsPeriodic() or c1.LastParameter() > 1e50):
+            return None
+        per = periods.get(k, np.zeros(2))
+        for e, (a, b) in zip(loop, ranges, strict=True):
+            cj = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), face, 0, 0)
+            if cj is None:
+                return None
+            for t in np.linspace(a, b, 4):
+                tm = a1 + (t - a1) % (2 * np.pi)
+                d = uv_of(c1, tm) - uv_of(cj, t)
+                if np.linalg.norm(per) > 0:
+                    k_ = np.dot(d, per) / np.dot(per, per)
+                    d = d - np.round(k_) * per
+                if np.linalg.norm(d) > 1e-7:
+                    return None
+        pcurves.append(c1)
+    curve, loc, _ = circles[0]
+    v1, _ = first_last(e1)
+    builder = BRep_Builder()
+    tol = max(BRep_Tool.Tolerance_s(e) for e in loop)
+    merged = TopoDS_Edge()
+    builder.MakeEdge(merged, curve, loc, tol)
+    builder.Add(merged, v1.Oriented(TopAbs_FORWARD))
+    builder.Add(merged, v1.Oriented(1))  # REVERSED
+    for face, c in zip(faces, pcurves, strict=True):
+        builder.UpdateEdge(merged, c, face, tol)
+    builder.Range(merged, a1, a1 + 2 * np.pi)
+    return merged

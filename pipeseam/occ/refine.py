@@ -204,6 +204,14 @@ def _periodic_delaunay(pts: np.ndarray, length: float, x0: float, polygon: np.nd
     return base, idx[first], offs[first]
 
 
+def _signed_areas(pts: np.ndarray, tris: np.ndarray, offs: np.ndarray,
+                  length: float) -> np.ndarray:
+    """Signed areas of the triangles in the unwrapped (periodic) plane."""
+    q = pts[tris] + np.stack([offs * length, np.zeros_like(offs, dtype=float)], axis=-1)
+    a, b = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+
 def _check_boundary(tris: np.ndarray, loops: list[np.ndarray]) -> None:
     e = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     uniq, counts = np.unique(e, axis=0, return_counts=True)
@@ -337,8 +345,13 @@ def refine_face_mesh(
 
     pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx, band)
     for _ in range(relax):
-        pts = _relax(pts, tris, offs, n_fixed, length)
-        pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx, band)
+        moved = _relax(pts, tris, offs, n_fixed, length)
+        before, after = _signed_areas(pts, tris, offs, length), _signed_areas(moved, tris,
+                                                                               offs, length)
+        pts = moved
+        if np.any(np.sign(after) != np.sign(before)) or np.any(np.abs(after) < 1e-3 * hx**2):
+            # a triangle folded over: triangulate the relaxed points afresh
+            pts, tris, offs = _periodic_delaunay(pts, length, x0, polygon, n_fixed, hx, band)
     _check_boundary(tris, loops_new)
     used = np.zeros(len(pts), dtype=bool)
     used[tris.ravel()] = True

@@ -213,16 +213,17 @@ def _signed_areas(pts: np.ndarray, tris: np.ndarray, offs: np.ndarray,
 
 
 def _check_boundary(tris: np.ndarray, loops: list[np.ndarray]) -> None:
+    n = int(tris.max()) + 1
     e = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    uniq, counts = np.unique(e, axis=0, return_counts=True)
-    count = {tuple(k): c for k, c in zip(uniq.tolist(), counts.tolist(), strict=True)}
-    for lp in loops:
-        nxt = np.roll(lp, -1)
-        for a, b in zip(lp.tolist(), nxt.tolist(), strict=True):
-            if count.get((min(a, b), max(a, b)), 0) != 1:
-                raise RefineError("a loop edge is missing from the refined triangulation")
+    keys, counts = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
     if np.any(counts > 2):
         raise RefineError("the refined triangulation has non-manifold edges")
+    for lp in loops:
+        le = np.sort(np.c_[lp, np.roll(lp, -1)], axis=1)
+        lk = le[:, 0] * n + le[:, 1]
+        pos = np.clip(np.searchsorted(keys, lk), 0, len(keys) - 1)
+        if not (np.all(keys[pos] == lk) and np.all(counts[pos] == 1)):
+            raise RefineError("a loop edge is missing from the refined triangulation")
 
 
 def _relax(pts: np.ndarray, tris: np.ndarray, offs: np.ndarray, n_fixed: int,

@@ -1,7 +1,7 @@
 """Triangulation adjustment: insert a traced seam so it becomes a chain of mesh edges (7.2).
 
 The seam is a polyline whose nodes are mesh vertices or points on mesh edges (as made by
-:func:`pipeseam.streamline.trace_level_curve`). Every crossed edge is split at its point;
+:func:`pipeseam.level_curve.trace_level_curve`). Every crossed edge is split at its point;
 every crossed triangle is split along the seam segment (into a triangle and a quad cut by
 its better diagonal, or into two triangles where the seam leaves through a corner). The
 shape of the surface is unchanged: new vertices lie on the old edges.

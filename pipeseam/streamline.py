@@ -28,16 +28,14 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.sparse.linalg import splu
 
 from pipeseam.errors import SeamError
+from pipeseam.level_curve import trace_level_curve
 from pipeseam.mesh_topology import MeshTopology
-from pipeseam.seam_insertion import sliver_snaps
 
 __all__ = [
     "CircumferentialFunction",
-    "LevelPath",
     "band_function",
     "circumferential_function",
     "seam_level_curve",
-    "trace_level_curve",
 ]
 
 TWO_PI = 2 * np.pi
@@ -343,116 +341,6 @@ def _solve_spd(A: sp.csc_matrix, b: np.ndarray) -> np.ndarray:
     """Solve a sparse symmetric positive definite system (SuperLU in symmetric mode)."""
     lu = splu(A, permc_spec="COLAMD")
     return lu.solve(b)
-
-
-@dataclass
-class LevelPath:
-    """A level curve traced through the mesh.
-
-    Attributes
-    ----------
-    points : (k, 3) float
-    nodes : (k,) int, ``v`` for a mesh vertex, ``n + e`` for a point on edge e
-    t : (k,) float, position on the edge (``edges[e, 0] -> edges[e, 1]``), 0 for vertices
-    faces : (k - 1,) int, the triangle holding each segment
-    values : (n,) float, the snapped vertex values relative to the level
-    """
-
-    points: np.ndarray
-    nodes: np.ndarray
-    t: np.ndarray
-    faces: np.ndarray
-    values: np.ndarray
-
-
-def trace_level_curve(
-    topo: MeshTopology,
-    values: np.ndarray,
-    start: int,
-    target_loop: np.ndarray,
-    snap: float = 1.5,
-    valid: np.ndarray | None = None,
-) -> LevelPath:
-    """Trace the zero level of a piecewise-linear function from ``start`` to ``target_loop``.
-
-    Parameters
-    ----------
-    values : (n,) float, function values relative to the level
-    valid : (n,) bool, optional, where ``values`` mean something; default ``|values| < pi / 2``
-        (for wrapped periodic values: away from the opposite side)
-    start : int, a vertex with value 0 (the start of the seam)
-    snap : float, degrees: a crossing that would make a triangle with a smaller angle when
-        inserted moves onto the nearer corner (see :func:`pipeseam.seam_insertion.sliver_snaps`)
-
-    Raises
-    ------
-    SeamError
-        The level curve from ``start`` does not reach ``target_loop``.
-    """
-    n = topo.n_vertices
-    F = topo.F
-    E = topo.edges
-    w = np.asarray(values, dtype=float).copy()
-    near = (np.abs(w) < np.pi / 2) if valid is None else (valid & np.isfinite(w))
-    w[~near] = np.pi
-    w[start] = 0.0
-    for _ in range(4):
-        a, b = w[E[:, 0]], w[E[:, 1]]
-        cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
-        ce = np.flatnonzero(cross)
-        t = a[ce] / (a[ce] - b[ce])
-        lo, hi = sliver_snaps(topo, n + ce, t, snap)
-        if not (lo.any() or hi.any()):
-            break
-        w[E[ce[lo], 0]] = 0.0
-        w[E[ce[hi], 1]] = 0.0
-    a, b = w[E[:, 0]], w[E[:, 1]]
-    cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
-    t_edge = np.where(cross, a / np.where(cross, a - b, 1.0), 0.0)
-    zero = (w == 0.0) & near
-    fe = topo.face_edges
-    # level nodes per face: zero corners (ids v) and crossed sides (ids n + e)
-    node_ids = np.concatenate([np.where(zero[F], F, -1), np.where(cross[fe], n + fe, -1)], axis=1)
-    ok_face = near[F].all(1)
-    seg_a, seg_b, seg_f = [], [], []
-    cnt = (node_ids >= 0).sum(1) * ok_face
-    for k in (2, 3):
-        fs = np.flatnonzero(cnt == k)
-        if len(fs) == 0:
-            continue
-        ids = np.sort(node_ids[fs], axis=1)[:, -k:]
-        pairs = [(0, 1)] if k == 2 else [(0, 1), (1, 2), (0, 2)]
-        for p, q in pairs:
-            seg_a.append(ids[:, p])
-            seg_b.append(ids[:, q])
-            seg_f.append(fs)
-    if not seg_a:
-        raise SeamError("the level curve of the seam is empty")
-    sa, sb, sf = np.concatenate(seg_a), np.concatenate(seg_b), np.concatenate(seg_f)
-    pos = np.concatenate([topo.V, (1 - t_edge)[:, None] * topo.V[E[:, 0]] + t_edge[:, None] * topo.V[E[:, 1]]])
-    length = np.linalg.norm(pos[sa] - pos[sb], axis=1) + 1e-12 * topo.mean_edge_length
-    N = n + len(E)
-    G = sp.csr_matrix((length, (sa, sb)), shape=(N, N))
-    dist, pred = dijkstra(G, directed=False, indices=start, return_predecessors=True)
-    in_b = np.zeros(n, bool)
-    in_b[target_loop] = True
-    tgt = np.r_[target_loop[zero[target_loop]], n + np.flatnonzero(cross & topo.boundary_edge_mask & in_b[E[:, 0]] & in_b[E[:, 1]])]
-    tgt = tgt[np.isfinite(dist[tgt])] if len(tgt) else tgt
-    if len(tgt) == 0:
-        raise SeamError("the streamline from the start point does not reach the other loop")
-    end = int(tgt[np.argmin(dist[tgt])])
-    path = [end]
-    while pred[path[-1]] >= 0:
-        path.append(int(pred[path[-1]]))
-    nodes = np.asarray(path[::-1], dtype=np.int64)
-    # the face of each segment
-    key = np.minimum(sa, sb) * N + np.maximum(sa, sb)
-    order = np.argsort(key)
-    qa, qb = nodes[:-1], nodes[1:]
-    qk = np.minimum(qa, qb) * N + np.maximum(qa, qb)
-    faces = sf[order][np.searchsorted(key[order], qk)]
-    tt = np.where(nodes >= n, t_edge[np.maximum(nodes - n, 0)], 0.0)
-    return LevelPath(points=pos[nodes], nodes=nodes, t=tt, faces=faces, values=w)
 
 
 def _distance_from_level(topo: MeshTopology, circ: CircumferentialFunction, level: float, nodes, t):

@@ -169,8 +169,10 @@ def _periodic(surf: Geom_Surface, k: int) -> Geom_Surface:
     return copy
 
 
-def snap_to_loop(info: FaceInfo, point: np.ndarray) -> tuple[int, int, float, float]:
-    """Closest point of a loop to ``point``.
+def snap_to_loop(
+    info: FaceInfo, point: np.ndarray, only: int | None = None
+) -> tuple[int, int, float, float]:
+    """Closest point of a loop (of loop ``only`` if given) to ``point``.
 
     Returns
     -------
@@ -180,6 +182,8 @@ def snap_to_loop(info: FaceInfo, point: np.ndarray) -> tuple[int, int, float, fl
     gp = gp_Pnt(*map(float, point))
     best = (-1, -1, 0.0, np.inf)
     for li, loop in enumerate(info.loops):
+        if only is not None and li != only:
+            continue
         for pi, edge in enumerate(loop):
             f, l_ = BRep_Tool.Range_s(edge)
             adaptor = BRepAdaptor_Curve(edge)

@@ -12,7 +12,7 @@ import numpy as np
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.Geom import Geom_Circle, Geom_TrimmedCurve
 from OCP.Geom2d import Geom2d_TrimmedCurve
-from OCP.TopAbs import TopAbs_FORWARD
+from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
 
@@ -34,15 +34,21 @@ def _circle(edge: TopoDS_Edge):
     return curve, loc, circ
 
 
-def _same_circle(a, b) -> bool:
+def _offset(a, b) -> float | None:
+    """Angle to add to a parameter of circle ``b`` to get that of circle ``a``, or None.
+
+    The circles must coincide with the same sense (their parameter origins may differ).
+    """
     pa, pb = a.Position(), b.Position()
     tol = 1e-9 * max(1.0, a.Radius())
-    return (
+    if not (
         abs(a.Radius() - b.Radius()) <= tol
         and pa.Location().Distance(pb.Location()) <= tol
         and pa.Direction().IsEqual(pb.Direction(), 1e-9)
-        and pa.XDirection().IsEqual(pb.XDirection(), 1e-9)
-    )
+    ):
+        return None
+    xb = pb.XDirection()
+    return float(np.arctan2(xb.Dot(pa.YDirection()), xb.Dot(pa.XDirection())))
 
 
 def merged_loop_edge(
@@ -71,7 +77,8 @@ def merged_loop_edge(
     circles = [_circle(e) for e in loop]
     if any(c is None for c in circles):
         return None
-    if not all(_same_circle(circles[0][2], c[2]) for c in circles[1:]):
+    offsets = [_offset(circles[0][2], c[2]) for c in circles]
+    if any(d is None for d in offsets):
         return None
     ranges = [BRep_Tool.Range_s(e) for e in loop]
     if abs(sum(b - a for a, b in ranges) - 2 * np.pi) > 1e-9:
@@ -88,12 +95,12 @@ def merged_loop_edge(
         if not (c1.IsPeriodic() or c1.LastParameter() > 1e50):
             return None
         per = periods.get(k, np.zeros(2))
-        for e, (a, b) in zip(loop, ranges, strict=True):
+        for e, (a, b), dj in zip(loop, ranges, offsets, strict=True):
             cj = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), face, 0, 0)
             if cj is None:
                 return None
             for t in np.linspace(a, b, 4):
-                tm = a1 + (t - a1) % (2 * np.pi)
+                tm = a1 + (t + dj - a1) % (2 * np.pi)
                 d = uv_of(c1, tm) - uv_of(cj, t)
                 if np.linalg.norm(per) > 0:
                     k_ = np.dot(d, per) / np.dot(per, per)
@@ -108,7 +115,7 @@ def merged_loop_edge(
     merged = TopoDS_Edge()
     builder.MakeEdge(merged, curve, loc, tol)
     builder.Add(merged, v1.Oriented(TopAbs_FORWARD))
-    builder.Add(merged, v1.Oriented(1))  # REVERSED
+    builder.Add(merged, v1.Oriented(TopAbs_REVERSED))
     for face, c in zip(faces, pcurves, strict=True):
         builder.UpdateEdge(merged, c, face, tol)
     builder.Range(merged, a1, a1 + 2 * np.pi)

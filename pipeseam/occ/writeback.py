@@ -315,6 +315,15 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
     edges = _index_map(shape, TopAbs_EDGE)  # the input's edges, then merged loop edges
     alias = _merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
+    if alias:  # loops changed: snap the seam ends again
+        for plan in plans.values():
+            plan.ends = [
+                (
+                    snap_to_loop(plan.info, p[0], only=0)[1:3],
+                    snap_to_loop(plan.info, p[-1], only=1)[1:3],
+                )
+                for p in plan.polylines
+            ]
     reg = Registry(edges, maps.vertices, tol)
     _register_cuts(plans, reg, mode, tol)
     for plan in plans.values():
@@ -429,7 +438,12 @@ def write_seams(
     excluded: set[int] = set()
     built = None
     for _ in range(len(seams) + 2):
-        built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
+        try:
+            built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
+        except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
+            built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams}
+            notes.update(failed)
+            break
         if built is not None:
             break
         notes.update(failed)

@@ -1,6 +1,7 @@
 """Benchmark of the core solver on bent pipes, stage by stage, beside libigl's curvature.
 
 Run: ``python benchmarks/bench_core.py [--sizes 25000 100000 400000] [--kind torus]``.
+The machine may be shared: each stage's fastest of ``--repeat`` runs is shown.
 Prints one table row per mesh size: seconds per stage of ``solve_seam`` (curvature,
 cross-field and smoothing, axis field, seam for each method) and ``igl.principal_curvature``
 on the same mesh in the same run, plus microseconds per vertex.
@@ -66,6 +67,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[25000, 100000, 400000])
     ap.add_argument("--kind", default="torus", choices=["torus", "rmf_3d"])
+    ap.add_argument("--repeat", type=int, default=2, help="runs per size; the fastest of each stage is shown")
     args = ap.parse_args()
     try:
         import igl
@@ -76,11 +78,15 @@ def main() -> None:
     for n in args.sizes:
         p = bent_pipe(n, kind=args.kind)
         V, F = p.vertices, p.faces
-        st = stages(V, F)
-        # the public entry point end to end, for reference
-        _, st["solve_seam()"] = _t(solve_seam, V, F)
-        if igl is not None:
-            _, st["igl curvature"] = _t(igl.principal_curvature, V, F.astype(np.int64))
+        runs = []
+        for _ in range(max(1, args.repeat)):
+            st = stages(V, F)
+            # the public entry point end to end, for reference
+            _, st["solve_seam()"] = _t(solve_seam, V, F)
+            if igl is not None:
+                _, st["igl curvature"] = _t(igl.principal_curvature, V, F.astype(np.int64))
+            runs.append(st)
+        st = {k: min(r[k] for r in runs) for k in runs[0]}
         rows.append((len(V), st))
     keys = list(rows[0][1])
     print(f"\nbent pipe ({args.kind}), jittered triangulation; seconds")

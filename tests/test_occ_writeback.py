@@ -440,3 +440,34 @@ def test_planar_annulus(mode):
     assert len(res.faces[0].output_faces) == (2 if mode == "split" else 1)
     assert all(len(_wire_uses(out[k])[0]) == 4 for k in res.faces[0].output_faces)
     assert abs(_area(res.shape) - _area(ann)) <= 1e-6 * _area(ann)
+
+
+def fused_bend():
+    """A cylinder (native seam turned by 50 degrees) fused with a torus bend: the shared
+    loop is split in two arcs at the two unrelated native seam vertices."""
+    rb = 6.0
+    cyl = cq.Workplane("XY").circle(R).extrude(10).rotate((0, 0, 0), (0, 0, 1), 50)
+    bend = cq.Workplane("XY", origin=(0, 0, 10)).circle(R).revolve(90, (rb, 0, 0), (rb, 1, 0))
+    shape = cyl.union(bend).val().wrapped
+    seams = {}
+    for i, f in enumerate(_faces(shape)):
+        if _kind(f) == "Cylinder":
+            z = np.linspace(0, 10, 40)
+            seams[i] = [_noisy(np.c_[0 * z, R + 0 * z, z])]
+        elif _kind(f) == "Torus":
+            ph = np.linspace(0, math.pi / 2, 40)
+            seams[i] = [_noisy(np.c_[rb - rb * np.cos(ph), R + 0 * ph, 10 + rb * np.sin(ph)])]
+    return shape, seams
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_fused_bend_loops_merged(mode, tmp_path):
+    shape, seams = fused_bend()
+    assert sorted(len(_wire_uses(_faces(shape)[i])[0]) for i in seams) == [5, 5]
+    res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    for i in seams:  # the shared loop is split at the seam points only
+        assert [len(_wire_uses(out[k])[0]) for k in res.faces[i].output_faces] == (
+            [4, 4] if mode == "split" else [4]
+        )
+    _check_step(res.shape, tmp_path)

@@ -66,7 +66,8 @@ def test_cli_progress_and_summary(tmp_path):
     src = write_shape(fixture("line_arc_line_sweep").shape, tmp_path / "lal.brep")
     res = _run("seam", str(src), "-o", str(tmp_path / "o.brep"))
     assert res.returncode == 0, res.stderr
-    assert "3 seamed" in res.stderr and res.stdout == ""
+    assert "3 pipe faces" in res.stderr and "seamed (split)" in res.stderr
+    assert res.stdout == ""
 
 
 def test_box_output_equals_input(tmp_path):

@@ -14,6 +14,7 @@ from pipeseam.axis_field import AxisField, axis_field
 from pipeseam.cross_field import CrossField, FrameField
 from pipeseam.curvature import Curvature, principal_curvature
 from pipeseam.errors import MeshError, SeamError
+from pipeseam.holes import solve_with_holes
 from pipeseam.mesh_topology import MeshTopology, validate_mesh
 from pipeseam.seam_insertion import insert_polyline
 from pipeseam.seam_paths import default_start, edge_only_seam, guided_edge_seam, plain_dijkstra_seam
@@ -136,6 +137,12 @@ def estimate_axis_field(
     return FieldResult(None, order[-1], hist, curv, umbilical)
 
 
+def _median_aspect(topo: MeshTopology) -> float:
+    """Median over triangles of longest edge / its altitude (about 1.15 for equilateral)."""
+    L = topo.edge_lengths[topo.face_edges].max(1)
+    return float(np.median(L * L / (2.0 * topo.face_areas)))
+
+
 def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: float, weight, use_trace=True):
     """The seam curve: a face-by-face trace guides a band solve of the streamline function."""
     try:
@@ -194,8 +201,9 @@ def solve_seam(
     weight: float | None = None,
     anisotropy: float = 100.0,
     max_sweeps: int = 5,
+    holes: bool = True,
 ) -> Seam:
-    """Solve an axially aligned seam on a triangulated 2-loop pipe face.
+    """Solve an axially aligned seam on a triangulated pipe face (2 loops, or more with holes).
 
     Parameters
     ----------
@@ -218,6 +226,15 @@ def solve_seam(
     anisotropy : float, weight ``K`` of the along-axis derivative in the circumferential
         function ("continuous" and "edge")
     max_sweeps : int, smoothing sweeps allowed to make the cross-field singularity-free (paper: 5)
+    holes : bool
+        Accept faces with more than 2 loops (paper 3.4, :mod:`pipeseam.holes`): the two
+        pipe ends are the loops of largest perimeter (near-ties: the pair farthest apart),
+        the other loops are filled with smooth patches, the filled face is solved and the
+        fill removed again. ``start`` must then lie on an end loop. The seam is returned as
+        its portions outside the holes (``polylines`` and ``path`` may hold several, each
+        starting and ending on a loop), ``mesh`` is the (adjusted) triangulation without
+        the fill, the input's vertices keeping their indices, and ``loops`` lists the two
+        end loops first, then the holes. ``False``: such faces raise MeshError.
 
     Returns
     -------
@@ -226,12 +243,15 @@ def solve_seam(
     Raises
     ------
     MeshError
-        The mesh is not a valid annulus (see :func:`validate_mesh`), or ``start`` is not a
-        boundary vertex.
+        The mesh is not a valid annulus or (with ``holes``) annulus with holes (see
+        :func:`validate_mesh`), or ``start`` is not a boundary vertex of an end loop.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    V, F, topo = validate_mesh(vertices, faces)
+    V, F, topo = validate_mesh(vertices, faces, max_loops=None if holes else 2)
+    if len(topo.loops) > 2:
+        kw = dict(init=init, weight=weight, anisotropy=anisotropy, max_sweeps=max_sweeps)
+        return solve_with_holes(solve_seam, V, F, topo, method, start, **kw)
     loops = list(topo.loops)
     if start is None:
         start = default_start(topo, loops[0])
@@ -243,6 +263,14 @@ def solve_seam(
         if where[0] == 1:
             loops = loops[::-1]
     warnings: list[str] = []
+    aspect = _median_aspect(topo)
+    if aspect > 4.0:
+        msg = (
+            f"triangles are elongated (median aspect ratio {aspect:.1f}): the 1-ring curvature fit "
+            "needs roughly isotropic triangles; refine the mesh for an accurate seam"
+        )
+        log.warning(msg)
+        warnings.append(msg)
     fr = estimate_axis_field(topo, loops, init, max_sweeps=max_sweeps) if method != "dijkstra" else None
     axis = fr.axis.axis if fr is not None and fr.axis is not None else None
     used = method

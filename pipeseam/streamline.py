@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 from scipy.sparse.linalg import splu
 
-from pipeseam.errors import SeamError
+from pipeseam.errors import MeshError, SeamError
 from pipeseam.level_curve import trace_level_curve
 from pipeseam.mesh_topology import MeshTopology
 
@@ -285,7 +285,7 @@ def band_function(
     sub = MeshTopology(topo.V[sub_old], Fs)
     try:
         sub_loops = sub.loops
-    except SeamError:
+    except (SeamError, MeshError):  # the band pinches (touches itself at a vertex)
         return None
     nb_edges = len(sub.edges)
     if len(sub_loops) != 1 or len(sub_old) - nb_edges + len(Fs) != 1 or len(sub.nonmanifold_vertices()):

@@ -186,3 +186,11 @@ def test_streamline_that_cannot_reach_the_other_loop_stops(pipe_cache):
         trace_streamline(topo, face_directions(topo, circ), start, topo.loops[1], max_steps=5000)
     with pytest.raises(SeamError):
         continuous_seam(topo, circ, topo.loops, start)
+
+
+def test_elongated_triangles_are_reported():
+    p = make_pipe("torus", 48, n_along=5, grid="regular")
+    s = pipeseam.solve_seam(p.vertices, p.faces)
+    assert any("elongated" in w for w in s.warnings)
+    q = make_pipe("torus", 48, grid="jitter")
+    assert not any("elongated" in w for w in pipeseam.solve_seam(q.vertices, q.faces).warnings)

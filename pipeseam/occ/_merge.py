@@ -13,13 +13,14 @@ from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.Geom import Geom_Circle, Geom_TrimmedCurve
 from OCP.Geom2d import Geom2d_TrimmedCurve
 from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+from OCP.TopExp import TopExp
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face
 
 from ._faceplan import first_last
 from ._pcurve import uv_of
 
-__all__ = ["merged_loop_edge"]
+__all__ = ["merged_loop_edge", "merge_loops"]
 
 
 def _circle(edge: TopoDS_Edge):
@@ -120,3 +121,44 @@ def merged_loop_edge(
         builder.UpdateEdge(merged, c, face, tol)
     builder.Range(merged, a1, a1 + 2 * np.pi)
     return merged
+
+
+def merge_loops(plans, maps, edges, removed: set[int]) -> dict[int, tuple]:
+    """Merge loops made of arcs of one circle whose inner vertices carry nothing else.
+
+    Replaces such loops in the plans by one closed edge (added to ``edges``), adds the
+    arcs to ``removed`` and returns ``{arc index: (merged index, merged edge)}``.
+    """
+    alias: dict[int, tuple] = {}
+    merged: dict[frozenset, TopoDS_Edge] = {}
+    for plan in plans.values():
+        for li, loop in enumerate(plan.info.loops):
+            if len(loop) < 2:
+                continue
+            idxs = frozenset(maps.edges.FindIndex(e) for e in loop)
+            if idxs not in merged:
+                verts = [v for e in loop for v in (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e))]
+                if not all(maps.vertex_edges(v) <= idxs | removed for v in verts):
+                    continue
+                fids = sorted(set().union(*(maps.edge_faces(maps.edges.FindKey(i)) for i in idxs)))
+                faces = [
+                    TopoDS.Face_s(maps.faces.FindKey(f + 1).Oriented(TopAbs_FORWARD)) for f in fids
+                ]
+                periods = {k: plans[f].info.period for k, f in enumerate(fids) if f in plans}
+                try:
+                    m = merged_loop_edge(loop, faces, periods)
+                except Exception:  # noqa: BLE001 - OCCT failure: keep the arcs
+                    m = None
+                if m is None:
+                    continue
+                merged[idxs] = m
+                mi = edges.Add(m)
+                for i in idxs:
+                    alias[i] = (mi, m)
+            m = merged[idxs]
+            first = next(e for e in loop if maps.edges.FindIndex(e) == min(idxs))
+            # the merged edge runs in the sense of its first arc (FORWARD)
+            ref = TopoDS.Edge_s(first)
+            plan.info.loops[li] = [TopoDS.Edge_s(m.Oriented(ref.Orientation()))]
+            removed |= idxs
+    return alias

@@ -46,7 +46,7 @@ from ._faceplan import (
     offset_cut,
     snap_to_loop,
 )
-from ._merge import merged_loop_edge
+from ._merge import merge_loops
 from ._patches import Cut, Plan, build_face
 from ._pcurve import edge_from_pcurve, fit_pcurve, uv_of
 from ._topology import (
@@ -56,7 +56,14 @@ from ._topology import (
     rebuild_shape,
 )
 
-__all__ = ["FaceWriteResult", "WriteResult", "WriteBackError", "write_seams", "seam_edge"]
+__all__ = [
+    "FaceWriteResult",
+    "WriteResult",
+    "WriteBackError",
+    "default_tolerance",
+    "seam_edge",
+    "write_seams",
+]
 
 MODES = ("split", "seam")
 
@@ -265,47 +272,6 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
-def _merge_loops(plans, maps: _Maps, edges, removed: set[int]) -> dict[int, tuple]:
-    """Merge loops made of arcs of one circle whose inner vertices carry nothing else.
-
-    Replaces such loops in the plans by one closed edge (added to ``edges``), adds the
-    arcs to ``removed`` and returns ``{arc index: (merged index, merged edge)}``.
-    """
-    alias: dict[int, tuple] = {}
-    merged: dict[frozenset, TopoDS_Edge] = {}
-    for plan in plans.values():
-        for li, loop in enumerate(plan.info.loops):
-            if len(loop) < 2:
-                continue
-            idxs = frozenset(maps.edges.FindIndex(e) for e in loop)
-            if idxs not in merged:
-                verts = [v for e in loop for v in (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e))]
-                if not all(maps.vertex_edges(v) <= idxs | removed for v in verts):
-                    continue
-                fids = sorted(set().union(*(maps.edge_faces(maps.edges.FindKey(i)) for i in idxs)))
-                faces = [
-                    TopoDS.Face_s(maps.faces.FindKey(f + 1).Oriented(TopAbs_FORWARD)) for f in fids
-                ]
-                periods = {k: plans[f].info.period for k, f in enumerate(fids) if f in plans}
-                try:
-                    m = merged_loop_edge(loop, faces, periods)
-                except _errors():
-                    m = None
-                if m is None:
-                    continue
-                merged[idxs] = m
-                mi = edges.Add(m)
-                for i in idxs:
-                    alias[i] = (mi, m)
-            m = merged[idxs]
-            first = next(e for e in loop if maps.edges.FindIndex(e) == min(idxs))
-            # the merged edge runs in the sense of its first arc (FORWARD)
-            ref = TopoDS.Edge_s(first)
-            plan.info.loops[li] = [TopoDS.Edge_s(m.Oriented(ref.Orientation()))]
-            removed |= idxs
-    return alias
-
-
 def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
@@ -314,7 +280,7 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
     failed: dict[int, str] = {}
     removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
     edges = _index_map(shape, TopAbs_EDGE)  # the input's edges, then merged loop edges
-    alias = _merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
+    alias = merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
     if alias:  # loops changed: snap the seam ends again
         for plan in plans.values():
             plan.ends = [

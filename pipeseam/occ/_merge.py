@@ -67,8 +67,8 @@ def merged_loop_edge(
         Every face that uses the loop's edges (FORWARD); the merged edge gets a pcurve
         on each, continuing the first arc's pcurve (lines and periodic curves only).
     periods : dict
-        ``id``-free lookup: position in ``faces`` -> period vector allowed as a shift
-        between the arcs' pcurves (zero for faces that are not being seamed).
+        Position in ``faces`` -> period vector by which the arcs' pcurves on that face
+        may be shifted against each other (only faces being seamed; others: none).
 
     Returns
     -------

@@ -24,19 +24,9 @@ from pipeseam.occ.tessellate import model_size
 
 ALL = {**FIXTURES, **EXTRA_FIXTURES}
 
-#: (fixture, mode) pairs whose write-back is not working yet: the missing piece.
-XFAIL = {
-    ("rmf_sweep_circle_planar_spline", "seam"):
-        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
-    ("rmf_sweep_ellipse", "seam"):
-        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
-    ("frenet_helix_sweep", "seam"):
-        "write-back seam mode on B-spline sweep faces changes the area (result rejected)",
-    ("lofted_tube", "split"):
-        "write-back of closed non-periodic B-spline faces (Geom_Surface::UPeriod)",
-    ("lofted_tube", "seam"):
-        "write-back of closed non-periodic B-spline faces (Geom_Surface::UPeriod)",
-}
+#: (fixture, mode) pairs whose write-back is not working yet -> the missing piece; the
+#: cases are marked xfail.  Empty: every fixture is written back in both modes.
+XFAIL: dict[tuple[str, str], str] = {}
 
 
 @functools.lru_cache(maxsize=None)

@@ -149,7 +149,7 @@ def test_three_loops(tube):
     with pytest.raises(MeshError, match="found 3 boundary loops"):
         validate_mesh(V, G)
     with pytest.raises(MeshError, match="found 3 boundary loops"):
-        pipeseam.solve_seam(V, G)
+        pipeseam.solve_seam(V, G, holes=False)
 
 
 def test_solve_seam_rejects_bad_start_and_method(tube):

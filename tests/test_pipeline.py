@@ -227,3 +227,18 @@ def test_core_imports_without_occ_and_front_ends_name_the_extra():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize("name,mode", [("line_arc_line_sweep", "split"),
+                                       ("line_arc_line_sweep", "seam"),
+                                       ("fused_bend", "split")])
+def test_connected_seams_meet_on_shared_loops(name, mode):
+    """Straight - elbow - straight: the seams meet at one point on each of the 2 shared loops."""
+    from scipy.spatial import cKDTree
+
+    res = seamed(name, mode)
+    ends = np.array([p for f in _pipe_entries(res.report) for poly in f["seams"]
+                     for p in (poly[0], poly[-1])])
+    assert len(ends) == 6
+    d, _ = cKDTree(ends).query(ends, k=2)
+    assert int((d[:, 1] <= 1e-6 * tolerance(fixture(name).shape)).sum()) == 4  # exactly

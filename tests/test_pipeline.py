@@ -242,3 +242,25 @@ def test_connected_seams_meet_on_shared_loops(name, mode):
     assert len(ends) == 6
     d, _ = cKDTree(ends).query(ends, k=2)
     assert int((d[:, 1] <= 1e-6 * tolerance(fixture(name).shape)).sum()) == 4  # exactly
+
+
+def test_failed_write_back_is_retried_from_another_start(monkeypatch):
+    from pipeseam.occ import writeback
+
+    real = writeback.write_seams
+    calls = []
+
+    def first_fails(shape, seams, **kw):
+        calls.append(sorted(seams))
+        wr = real(shape, seams, **kw)
+        if len(calls) == 1:
+            victim = next(f for f in wr.faces if f.index in seams)
+            victim.ok, victim.note = False, "seam fit failed (test)"
+        return wr
+
+    monkeypatch.setattr(writeback, "write_seams", first_fails)
+    new, report = add_seams_to_shape(fixture("hollow_pipe").shape)
+    assert len(calls) == 2 and is_valid(new)
+    retried = [f for f in report["faces"] if "retry" in f["evidence"].get("mesh", {})]
+    assert len(retried) == 1 and retried[0]["seams"]
+    assert "seam fit failed (test)" in retried[0]["evidence"]["mesh"]["retry"]

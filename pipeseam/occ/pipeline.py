@@ -90,19 +90,20 @@ def _is_valid(shape) -> bool:
     return bool(BRepCheck_Analyzer(shape).IsValid())
 
 
-def _start_vertex(fm: FaceMesh, loop: int) -> int:
-    """A start node on ``loop``: a quarter of the loop away from its first node (which is
-    where the native seam meets a one-edge loop), so the seam does not start on it."""
+def _start_vertex(fm: FaceMesh, loop: int, fraction: float = 0.25) -> int:
+    """A start node on ``loop``, ``fraction`` of the loop away from its first node (which
+    is where the native seam meets a one-edge loop), so the seam does not start on it."""
     nodes = fm.loops[loop].nodes
-    return int(nodes[len(nodes) // 4])
+    return int(nodes[int(len(nodes) * fraction) % len(nodes)])
 
 
 def _polyline_list(poly: np.ndarray) -> list[list[float]]:
     return [[float(x) for x in p] for p in np.asarray(poly, dtype=float)]
 
 
-def _insert_on_loop(V: np.ndarray, F: np.ndarray, loop: np.ndarray, p: np.ndarray,
-                    snap: float = 0.05) -> tuple[np.ndarray, np.ndarray, int]:
+def _insert_on_loop(
+    V: np.ndarray, F: np.ndarray, loop: np.ndarray, p: np.ndarray, snap: float = 0.05
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Make ``p`` (a point on a loop chord) a vertex of the mesh, splitting the boundary
     triangle at that chord in two; within ``snap`` (fraction of the chord) of a loop node,
     that node is used instead.  Returns the new ``(V, F)`` and the vertex index."""
@@ -126,12 +127,19 @@ def _insert_on_loop(V: np.ndarray, F: np.ndarray, loop: np.ndarray, p: np.ndarra
     return np.vstack([V, p]), F2, n
 
 
-def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int,
-                seed: tuple[int, np.ndarray] | None = None) -> tuple:
+def _solve_face(
+    fm: FaceMesh,
+    role: FaceRole,
+    method: str,
+    next_id: int,
+    seed: tuple[int, np.ndarray] | None = None,
+    fraction: float = 0.25,
+) -> tuple:
     """Refine and solve one pipe face.
 
     ``seed`` is ``(end, point)``: start the seam at ``point`` on end loop ``end`` (0 or 1
-    of ``role.end_loops``), where a connected face's seam ended.  Returns the polylines,
+    of ``role.end_loops``), where a connected face's seam ended; else the seam starts
+    ``fraction`` of the way round the first end loop.  Returns the polylines,
     the method used, the evidence and the end loop the seam started on.
     """
     from ..seam import solve_seam
@@ -151,8 +159,13 @@ def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int,
         ev.pop("refine_note", None)
     ev["_t_refine"] = time.perf_counter() - t0
     ang = min_angles_deg(mesh.vertices, mesh.faces)
-    ev.update({"vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
-               "min_angle_deg": round(float(ang.min()), 2) if len(ang) else 0.0})
+    ev.update(
+        {
+            "vertices": int(len(mesh.vertices)),
+            "triangles": int(len(mesh.faces)),
+            "min_angle_deg": round(float(ang.min()), 2) if len(ang) else 0.0,
+        }
+    )
     ends = role.end_loops or (0, 1)
     V, F = mesh.vertices, mesh.faces
     if seed is not None:
@@ -160,10 +173,15 @@ def _solve_face(fm: FaceMesh, role: FaceRole, method: str, next_id: int,
         V, F, start = _insert_on_loop(V, F, mesh.loops[ends[first]].nodes, seed[1])
         ev["start"] = "where the connected face's seam ends"
     else:
-        first, start = 0, _start_vertex(mesh, ends[0])
+        first, start = 0, _start_vertex(mesh, ends[0], fraction)
     seam = solve_seam(V, F, method=method, start=start)
-    ev.update({"init": seam.init, "singularities": [int(s) for s in seam.singularities],
-               "seam_warnings": list(seam.warnings)})
+    ev.update(
+        {
+            "init": seam.init,
+            "singularities": [int(s) for s in seam.singularities],
+            "seam_warnings": list(seam.warnings),
+        }
+    )
     return [np.asarray(p, dtype=float) for p in seam.polylines], seam.method, ev, first
 
 
@@ -198,6 +216,42 @@ def _end_keys(fm: FaceMesh, role: FaceRole) -> list[frozenset]:
         return []
     ends = role.end_loops or (0, 1)
     return [frozenset(fm.node_global[fm.loops[k].nodes].tolist()) for k in ends]
+
+
+def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance):
+    """Faces whose write-back failed: solve them again from another start (3/8 of a turn
+    further round the loop, not chained to a neighbour) and write again; keep the new
+    result if more faces are seamed and it is valid.  ``seams`` is updated in place."""
+    from .writeback import write_seams
+
+    failed = [fr for fr in wr.faces if fr.index in seams and not fr.ok]
+    if not failed:
+        return wr
+    retry = dict(seams)
+    redone = {}
+    for fr in failed:
+        i = fr.index
+        try:
+            polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id, None, 0.625)
+        except (MeshError, SeamError, RefineError, ValueError):
+            continue
+        ev.pop("_t_refine", None)
+        ev["retry"] = f"solved again from another start after: {fr.note}"
+        retry[i], redone[i] = polys, (used, ev)
+    if not redone:
+        return wr
+    wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance)
+
+    def n_ok(w) -> int:
+        return sum(f.ok for f in w.faces if f.index in seams)
+
+    if not (wr2.valid and n_ok(wr2) > n_ok(wr)):
+        return wr
+    seams.update(retry)
+    for i, (used, ev) in redone.items():
+        entries[i]["method"] = used
+        entries[i]["evidence"]["mesh"] = ev
+    return wr2
 
 
 def run_pipeline(
@@ -235,17 +289,25 @@ def run_pipeline(
 
     entries = []
     for fm, role in zip(fms, roles, strict=True):
-        entries.append({"index": fm.index, "role": role.role, "loops": len(fm.loops),
-                        "method": None, "seams": [], "output_faces": [fm.index],
-                        "note": "" if role.role == "pipe" else f"not a pipe: {role.note}",
-                        "evidence": dict(role.evidence)})
-    todo = [i for i, r in enumerate(roles) if r.role == "pipe"
-            and (selected is None or i in selected)]
+        entries.append(
+            {
+                "index": fm.index,
+                "role": role.role,
+                "loops": len(fm.loops),
+                "method": None,
+                "seams": [],
+                "output_faces": [fm.index],
+                "note": "" if role.role == "pipe" else f"not a pipe: {role.note}",
+                "evidence": dict(role.evidence),
+            }
+        )
+    todo = [
+        i for i, r in enumerate(roles) if r.role == "pipe" and (selected is None or i in selected)
+    ]
     for i, r in enumerate(roles):
         if r.role == "pipe" and i not in todo:
             entries[i]["note"] = "pipe face not selected (faces=...)"
-    next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)),
-                      default=0)
+    next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)), default=0)
     seams: dict[int, list[np.ndarray]] = {}
     t_refine = t_solve = 0.0
     seam_points: dict[frozenset, np.ndarray] = {}  # shared end loop -> where a seam meets it
@@ -256,8 +318,9 @@ def run_pipeline(
             entry["note"] = HOLES_NOTE
             continue
         keys = _end_keys(fm, roles[i])
-        seed = next(((e, seam_points[key]) for e, key in enumerate(keys) if key in seam_points),
-                    None)
+        seed = next(
+            ((e, seam_points[key]) for e, key in enumerate(keys) if key in seam_points), None
+        )
         t1 = time.perf_counter()
         try:
             polys, used, ev, first = _solve_face(fm, roles[i], method, next_id, seed)
@@ -283,14 +346,14 @@ def run_pipeline(
     out, valid, note = shape, _is_valid(shape), ""
     if seams:
         wr = write_seams(shape, seams, mode=mode, tolerance=tolerance)
+        wr = _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance)
         for fr in wr.faces:
             entry = entries[fr.index]
             if fr.index in seams:
                 if fr.ok:
                     entry["seams"] = [_polyline_list(p) for p in seams[fr.index]]
                     entry["note"] = f"seamed ({entry['method']})"
-                    entry["evidence"].setdefault("mesh", {})["seam_deviation"] = float(
-                        fr.deviation)
+                    entry["evidence"].setdefault("mesh", {})["seam_deviation"] = float(fr.deviation)
                 else:
                     entry["note"] = f"kept unchanged: {fr.note}"
             entry["output_faces"] = list(fr.output_faces)
@@ -312,8 +375,15 @@ def run_pipeline(
         note = "no seam could be written: the output equals the input"
     report_progress("write", 1, 1)
     timings["writeback"] = time.perf_counter() - t2
-    report = {"input": None, "output": None, "valid": bool(valid), "mode": mode,
-              "method": method, "note": note, "faces": entries}
+    report = {
+        "input": None,
+        "output": None,
+        "valid": bool(valid),
+        "mode": mode,
+        "method": method,
+        "note": note,
+        "faces": entries,
+    }
     return PipelineResult(out, report, timings)
 
 
@@ -366,6 +436,7 @@ def add_seams_to_shape(
     BRepError
         No faces, an unknown mode or method, or an object that is not a shape.
     """
-    res = run_pipeline(shape, mode, method, linear_deflection, angular_deflection, faces,
-                       progress, tolerance)
+    res = run_pipeline(
+        shape, mode, method, linear_deflection, angular_deflection, faces, progress, tolerance
+    )
     return res.shape, res.report

@@ -471,3 +471,23 @@ def test_fused_bend_loops_merged(mode, tmp_path):
             [4, 4] if mode == "split" else [4]
         )
     _check_step(res.shape, tmp_path)
+
+
+@pytest.mark.parametrize("mode", ["split", "seam"])
+def test_seam_through_a_hole_in_portions(mode, tmp_path):
+    """A seam crossing a radial hole comes as two portions: loop -> hole -> loop."""
+    shape = cq.Workplane().cylinder(10, R).cut(cq.Workplane("XZ").circle(0.5).extrude(-5))
+    shape = shape.val().wrapped
+    (idx,) = _cylinder_faces(shape, R)
+    th = math.pi / 2 + 0.1
+    x = R * math.cos(th)
+    zh = math.sqrt(0.25 - x * x)  # where the line theta = th meets the hole
+    z1, z2 = np.linspace(-5, -zh, 30), np.linspace(zh, 5, 30)
+    p1 = _noisy(np.c_[x + 0 * z1, R * math.sin(th) + 0 * z1, z1])
+    p2 = _noisy(np.c_[x + 0 * z2, R * math.sin(th) + 0 * z2, z2])
+    seams = {idx: [p2[::-1], p1]}  # any order and direction
+    res = write_seams(shape, seams, mode=mode, tolerance=TOL)
+    out = _check_common(shape, seams, res)
+    wires = [_wire_uses(out[k])[1] for k in res.faces[idx].output_faces]
+    assert wires == ([1, 1] if mode == "split" else [1])  # the hole joined the outer wire
+    _check_step(res.shape, tmp_path)

@@ -174,6 +174,8 @@ def snap_to_loop(
 ) -> tuple[int, int, float, float]:
     """Closest point of a loop (of loop ``only`` if given) to ``point``.
 
+    Loops are numbered 0 and 1 (the two ends) and 2, 3, ... (the inner loops).
+
     Returns
     -------
     (loop, position, t, distance)
@@ -181,7 +183,7 @@ def snap_to_loop(
     """
     gp = gp_Pnt(*map(float, point))
     best = (-1, -1, 0.0, np.inf)
-    for li, loop in enumerate(info.loops):
+    for li, loop in enumerate(info.loops + info.holes):
         if only is not None and li != only:
             continue
         for pi, edge in enumerate(loop):

@@ -34,6 +34,13 @@ class Cut:
     points: np.ndarray | None = None
     edge: TopoDS_Edge | None = None
     vertices: tuple = ()
+    loops: tuple = (0, 1)  # the loops it starts and ends on (2, 3, ...: inner loops)
+    parts: list = field(default_factory=list)  # a seam through holes: its portions
+    holes: list = field(default_factory=list)  # the inner loop between parts k and k + 1
+
+    def pieces(self) -> list:
+        """The cuts with an edge: the portions of a seam through holes, else itself."""
+        return self.parts or [self]
 
 
 @dataclass
@@ -43,7 +50,8 @@ class Plan:
     index: int
     info: FaceInfo
     polylines: list[np.ndarray]
-    ends: list[tuple] = field(default_factory=list)  # per polyline: ((pos_a, t_a), (pos_b, t_b))
+    ends: list[tuple] = field(default_factory=list)  # per polyline: 2 x (loop, pos, t)
+    chains: list = field(default_factory=list)  # per seam: [(polyline, reversed), ...]
     cuts: list[Cut] = field(default_factory=list)
     orientation: object = TopAbs_FORWARD
 
@@ -76,6 +84,24 @@ def _loop_position(expanded: list[TopoDS_Edge], vertex) -> int:
         if TopExp.FirstVertex_s(e, True).IsSame(vertex):
             return i
     raise WriteBackError("cut end vertex not found on its loop")
+
+
+def _cut_elements(cut: Cut, rev: bool, exp_holes) -> list[tuple]:
+    """Wire elements of a cut, in order; a seam through holes goes round part of each."""
+    if not cut.parts:
+        return [(cut, rev)]
+    parts = cut.parts
+    if not rev:
+        out = [(parts[0], False)]
+        for k, h in enumerate(cut.holes):
+            seg = _segment(exp_holes[h], parts[k].vertices[1], parts[k + 1].vertices[0])
+            out += [(e, False) for e in seg] + [(parts[k + 1], False)]
+        return out
+    out = [(parts[-1], True)]
+    for k in reversed(range(len(cut.holes))):
+        seg = _segment(exp_holes[cut.holes[k]], parts[k + 1].vertices[0], parts[k].vertices[1])
+        out += [(e, False) for e in seg] + [(parts[k], True)]
+    return out
 
 
 def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple]:
@@ -159,6 +185,10 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
     verts = [(reg.vertex(c.keys[0]), reg.vertex(c.keys[1])) for c in plan.cuts]
     for cut, v in zip(plan.cuts, verts, strict=True):
         cut.vertices = v
+        for part in cut.parts:
+            part.vertices = (reg.vertex(part.keys[0]), reg.vertex(part.keys[1]))
+    exp_holes = [_expanded_loop(hole, reg, pieces) for hole in info.holes]
+    consumed = {h for cut in plan.cuts for h in cut.holes}
     order = sorted(range(len(plan.cuts)), key=lambda i: _loop_position(exp[0], verts[i][0]))
     start = order.index(0)
     order = order[start:] + order[:start]  # the solved seam first
@@ -173,17 +203,20 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
     seam_uses: dict[int, list] = {}
     for n, i in enumerate(order):
         j = order[(n + 1) % nk]
-        elements = [(plan.cuts[i], True)]
+        elements = _cut_elements(plan.cuts[i], True, exp_holes)
+        k = len(elements)
         elements += [(e, False) for e in _segment(exp[0], verts[i][0], verts[j][0])]
-        elements.append((plan.cuts[j], False))
+        elements += _cut_elements(plan.cuts[j], False, exp_holes)
         elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
         chain = _walk(info, elements, native_pc, np.zeros(2))
         # start the wire with a loop piece: BRepCheck rejects a planar keyhole wire
         # that starts with the seam used REVERSED
-        chains.append(chain[1:] + chain[:1])
+        chains.append(chain[k:] + chain[:k])
     polygons = [_polygon(ch) for ch in chains]
     holes_of: list[list] = [[] for _ in chains]
-    for hole in info.holes:
+    for h, hole in enumerate(info.holes):
+        if h in consumed:
+            continue
         elements = [(e, False) for e in _expanded_loop(hole, reg, pieces)]
         probe = _walk(info, elements, native_pc, np.zeros(2))
         p0 = probe[0][4]
@@ -204,7 +237,7 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
         for ch in [chain, *holes]:
             _add_wire(builder, face, surf, info, ch, seam_uses)
         out.append(face)
-    for cut in plan.cuts:
+    for cut in [p for c in plan.cuts for p in c.pieces()]:
         by_surf: dict[int, list] = {}
         for surf, c, rev in seam_uses.get(id(cut), []):
             by_surf.setdefault(id(surf), []).append((surf, c, rev))

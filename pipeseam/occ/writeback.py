@@ -43,6 +43,7 @@ from ._faceplan import (
     fit_cut,
     loop_point_at,
     loop_uv,
+    nearest_shift,
     offset_cut,
     snap_to_loop,
 )
@@ -127,6 +128,10 @@ def default_tolerance(shape: TopoDS_Shape) -> float:
 
 
 def _orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
+    """Snap a polyline's ends to the loops: ``(poly, (loop, pos, t), (loop, pos, t))``.
+
+    Oriented to start on loop 0 or end on loop 1 where it touches them.
+    """
     poly = np.asarray(poly, dtype=float)
     if poly.ndim != 2 or poly.shape[1] != 3 or len(poly) < 2:
         raise WriteBackError("a seam polyline must be an (n >= 2, 3) array")
@@ -138,9 +143,39 @@ def _orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
         raise WriteBackError(
             f"seam end is {max(s0[3], s1[3]):.3g} from the loop (limit {limit:.3g})"
         )
-    if s0[0] == 1:
+    if s1[0] == 0 or s0[0] == 1:
         poly, s0, s1 = poly[::-1], s1, s0
-    return poly, (s0[1], s0[2]), (s1[1], s1[2])
+    return poly, s0[:3], s1[:3]
+
+
+def _chains(ends: list[tuple]) -> list[list[tuple[int, bool]]]:
+    """Group portions into seams from loop 0 to loop 1 through inner loops.
+
+    Returns per seam ``[(portion, reversed), ...]``.
+    """
+    unused = set(range(len(ends)))
+    chains = []
+    for start in [i for i, (a, _) in enumerate(ends) if a[0] == 0]:
+        chain, cur, rev = [], start, False
+        unused.discard(start)
+        while True:
+            chain.append((cur, rev))
+            a, b = ends[cur]
+            end = a if rev else b
+            if end[0] == 1:
+                break
+            if end[0] == 0:
+                raise WriteBackError("a seam portion returns to the loop it started from")
+            nxt = [(i, ends[i][1][0] == end[0]) for i in sorted(unused)]
+            nxt = [(i, r) for i, r in nxt if r or ends[i][0][0] == end[0]]
+            if not nxt:
+                raise WriteBackError("a seam portion ends on an inner loop that nothing leaves")
+            cur, rev = nxt[0]
+            unused.discard(cur)
+        chains.append(chain)
+    if unused:
+        raise WriteBackError("seam portions that do not connect the two end loops")
+    return chains
 
 
 def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
@@ -152,14 +187,15 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
             if not 0 <= idx < faces.Extent():
                 raise WriteBackError(f"no face {idx} in the shape")
             info = analyse_face(TopoDS.Face_s(faces.FindKey(idx + 1)))
-            if mode == "seam" and len(polys) != 1:
-                raise WriteBackError(f"seam mode takes one seam per face, got {len(polys)}")
             plan = Plan(idx, info, [])
             plan.orientation = faces.FindKey(idx + 1).Orientation()
             for poly in polys:
                 p, ea, eb = _orient_and_snap(info, poly, tol)
                 plan.polylines.append(p)
                 plan.ends.append((ea, eb))
+            plan.chains = _chains(plan.ends)
+            if mode == "seam" and len(plan.chains) != 1:
+                raise WriteBackError(f"seam mode takes one seam per face, got {len(plan.chains)}")
             plans[idx] = plan
         except _errors() as exc:
             notes[idx] = _why(exc)
@@ -168,11 +204,23 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
 
 def _register_cuts(plans: dict[int, Plan], reg: Registry, mode: str, tol: float):
     for plan in plans.values():
-        loops = plan.info.loops
-        for poly, (ea, eb) in zip(plan.polylines, plan.ends, strict=True):
-            ka = reg.add(loops[0][ea[0]], ea[1])
-            kb = reg.add(loops[1][eb[0]], eb[1])
-            plan.cuts.append(Cut(None, 0.0, (ka, kb), True, poly))
+        loops = plan.info.loops + plan.info.holes
+        for chain in plan.chains:
+            parts = []
+            for i, rev in chain:
+                ea, eb = plan.ends[i]
+                poly = plan.polylines[i]
+                if rev:
+                    ea, eb, poly = eb, ea, poly[::-1]
+                ka = reg.add(loops[ea[0]][ea[1]], ea[2])
+                kb = reg.add(loops[eb[0]][eb[1]], eb[2])
+                parts.append(Cut(None, 0.0, (ka, kb), True, poly, loops=(ea[0], eb[0])))
+            if len(parts) == 1:
+                plan.cuts.append(parts[0])
+            else:
+                keys = (parts[0].keys[0], parts[-1].keys[1])
+                holes = [p.loops[1] - 2 for p in parts[:-1]]
+                plan.cuts.append(Cut(None, 0.0, keys, True, None, parts=parts, holes=holes))
     if mode != "split":
         return
     for plan in plans.values():
@@ -207,17 +255,41 @@ def _point(reg: Registry, key: tuple) -> np.ndarray:
 
 def _fit_cuts(plan: Plan, reg: Registry, tol: float):
     info = plan.info
+    loops = info.loops + info.holes
     for cut in plan.cuts:
         if not cut.solved:
             continue
-        (pa, ta), (pb, tb) = (_key_on_loop(reg, info.loops[s], cut.keys[s]) for s in (0, 1))
-        near = np.zeros(2)
-        uva = loop_uv(info, info.loops[0][pa], ta, near)
-        uvb = loop_uv(info, info.loops[1][pb], tb, near)
-        pts = cut.points
-        cut.curve, cut.length, _ = fit_cut(
-            info, pts, uva, uvb, _point(reg, cut.keys[0]), _point(reg, cut.keys[1]), tol
-        )
+        for part in cut.pieces():
+            la, lb = part.loops
+            (pa, ta), (pb, tb) = (
+                _key_on_loop(reg, loops[lid], k)
+                for lid, k in zip(part.loops, part.keys, strict=True)
+            )
+            near = np.zeros(2)
+            uva = loop_uv(info, loops[la][pa], ta, near)
+            uvb = loop_uv(info, loops[lb][pb], tb, near)
+            part.curve, part.length, _ = fit_cut(
+                info,
+                part.points,
+                uva,
+                uvb,
+                _point(reg, part.keys[0]),
+                _point(reg, part.keys[1]),
+                tol,
+            )
+        if cut.parts:  # one curve through the portions, as the base of the extra cut
+            pts: list[np.ndarray] = []
+            for part in cut.parts:
+                c = part.curve
+                uv = np.array(
+                    [uv_of(c, t) for t in np.linspace(c.FirstParameter(), c.LastParameter(), 24)]
+                )
+                if pts:
+                    uv += nearest_shift(info, pts[-1] - uv[0])
+                pts.extend(uv)
+            uv = np.array(pts)
+            par = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))])
+            cut.curve = fit_pcurve(uv, par, 1e-6)
     for cut in plan.cuts:
         if cut.solved:
             continue
@@ -285,10 +357,10 @@ def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
         for plan in plans.values():
             plan.ends = [
                 (
-                    snap_to_loop(plan.info, p[0], only=0)[1:3],
-                    snap_to_loop(plan.info, p[-1], only=1)[1:3],
+                    snap_to_loop(plan.info, p[0], only=ea[0])[:3],
+                    snap_to_loop(plan.info, p[-1], only=eb[0])[:3],
                 )
-                for p in plan.polylines
+                for p, (ea, eb) in zip(plan.polylines, plan.ends, strict=True)
             ]
     reg = Registry(edges, maps.vertices, tol)
     _register_cuts(plans, reg, mode, tol)
@@ -428,9 +500,9 @@ def write_seams(
         res = FaceWriteResult(i, i not in notes, [out_faces.FindIndex(f) - 1 for f in new])
         res.note = notes.get(i, "" if i in seams and seams[i] else "no seam")
         if i in plans:
-            cuts = [c for c in plans[i].cuts if c.solved]
-            res.seam_edges = [c.edge for c in cuts]
-            res.deviation = max(cut_deviation(c.edge, c.points) for c in cuts)
+            parts = [p for c in plans[i].cuts if c.solved for p in c.pieces()]
+            res.seam_edges = [p.edge for p in parts]
+            res.deviation = max(cut_deviation(p.edge, p.points) for p in parts)
         results.append(res)
     return WriteResult(new_shape, results, valid)
 
@@ -457,8 +529,9 @@ def seam_edge(face: TopoDS_Face, polyline: np.ndarray, tol: float) -> TopoDS_Edg
         info = analyse_face(face)
         poly, ea, eb = _orient_and_snap(info, polyline, tol)
         ends = []
-        for side, (pos, t) in zip((0, 1), (ea, eb), strict=True):
-            edge = info.loops[side][pos]
+        loops = info.loops + info.holes
+        for lid, pos, t in (ea, eb):
+            edge = loops[lid][pos]
             p = _edge_point(edge, t)
             ends.append((loop_uv(info, edge, t, np.zeros(2)), p))
         curve, length, _ = fit_cut(info, poly, ends[0][0], ends[1][0], ends[0][1], ends[1][1], tol)

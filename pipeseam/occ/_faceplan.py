@@ -29,7 +29,15 @@ from pipeseam.errors import PipeseamError
 
 from ._pcurve import edge_deviation, fit_pcurve, project_polyline, uv_of
 
-__all__ = ["WriteBackError", "FaceInfo", "analyse_face", "snap_to_loop", "loop_point_at"]
+__all__ = [
+    "WriteBackError",
+    "FaceInfo",
+    "analyse_face",
+    "snap_to_loop",
+    "loop_point_at",
+    "orient_and_snap",
+    "seam_chains",
+]
 
 
 class WriteBackError(PipeseamError):
@@ -390,3 +398,54 @@ def is_reversed(edge: TopoDS_Edge) -> bool:
 def cut_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
     """Largest distance of the polyline points to the seam edge."""
     return edge_deviation(edge, points)
+
+
+def orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
+    """Snap a polyline's ends to the loops: ``(poly, (loop, pos, t), (loop, pos, t))``.
+
+    Oriented to start on loop 0 or end on loop 1 where it touches them.
+    """
+    poly = np.asarray(poly, dtype=float)
+    if poly.ndim != 2 or poly.shape[1] != 3 or len(poly) < 2:
+        raise WriteBackError("a seam polyline must be an (n >= 2, 3) array")
+    s0, s1 = snap_to_loop(info, poly[0]), snap_to_loop(info, poly[-1])
+    if s0[0] == s1[0]:
+        raise WriteBackError("seam polyline starts and ends on the same loop")
+    limit = max(20 * tol, 1e-6)
+    if max(s0[3], s1[3]) > limit:
+        raise WriteBackError(
+            f"seam end is {max(s0[3], s1[3]):.3g} from the loop (limit {limit:.3g})"
+        )
+    if s1[0] == 0 or s0[0] == 1:
+        poly, s0, s1 = poly[::-1], s1, s0
+    return poly, s0[:3], s1[:3]
+
+
+def seam_chains(ends: list[tuple]) -> list[list[tuple[int, bool]]]:
+    """Group portions into seams from loop 0 to loop 1 through inner loops.
+
+    Returns per seam ``[(portion, reversed), ...]``.
+    """
+    unused = set(range(len(ends)))
+    chains = []
+    for start in [i for i, (a, _) in enumerate(ends) if a[0] == 0]:
+        chain, cur, rev = [], start, False
+        unused.discard(start)
+        while True:
+            chain.append((cur, rev))
+            a, b = ends[cur]
+            end = a if rev else b
+            if end[0] == 1:
+                break
+            if end[0] == 0:
+                raise WriteBackError("a seam portion returns to the loop it started from")
+            nxt = [(i, ends[i][1][0] == end[0]) for i in sorted(unused)]
+            nxt = [(i, r) for i, r in nxt if r or ends[i][0][0] == end[0]]
+            if not nxt:
+                raise WriteBackError("a seam portion ends on an inner loop that nothing leaves")
+            cur, rev = nxt[0]
+            unused.discard(cur)
+        chains.append(chain)
+    if unused:
+        raise WriteBackError("seam portions that do not connect the two end loops")
+    return chains

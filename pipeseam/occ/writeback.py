@@ -36,7 +36,6 @@ from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Ve
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 from ._faceplan import (
-    FaceInfo,
     WriteBackError,
     analyse_face,
     cut_deviation,
@@ -45,6 +44,8 @@ from ._faceplan import (
     loop_uv,
     nearest_shift,
     offset_cut,
+    orient_and_snap,
+    seam_chains,
     snap_to_loop,
 )
 from ._merge import merge_loops
@@ -127,57 +128,6 @@ def default_tolerance(shape: TopoDS_Shape) -> float:
     return 1e-3 * float(np.sqrt(box.SquareExtent()))
 
 
-def _orient_and_snap(info: FaceInfo, poly: np.ndarray, tol: float):
-    """Snap a polyline's ends to the loops: ``(poly, (loop, pos, t), (loop, pos, t))``.
-
-    Oriented to start on loop 0 or end on loop 1 where it touches them.
-    """
-    poly = np.asarray(poly, dtype=float)
-    if poly.ndim != 2 or poly.shape[1] != 3 or len(poly) < 2:
-        raise WriteBackError("a seam polyline must be an (n >= 2, 3) array")
-    s0, s1 = snap_to_loop(info, poly[0]), snap_to_loop(info, poly[-1])
-    if s0[0] == s1[0]:
-        raise WriteBackError("seam polyline starts and ends on the same loop")
-    limit = max(20 * tol, 1e-6)
-    if max(s0[3], s1[3]) > limit:
-        raise WriteBackError(
-            f"seam end is {max(s0[3], s1[3]):.3g} from the loop (limit {limit:.3g})"
-        )
-    if s1[0] == 0 or s0[0] == 1:
-        poly, s0, s1 = poly[::-1], s1, s0
-    return poly, s0[:3], s1[:3]
-
-
-def _chains(ends: list[tuple]) -> list[list[tuple[int, bool]]]:
-    """Group portions into seams from loop 0 to loop 1 through inner loops.
-
-    Returns per seam ``[(portion, reversed), ...]``.
-    """
-    unused = set(range(len(ends)))
-    chains = []
-    for start in [i for i, (a, _) in enumerate(ends) if a[0] == 0]:
-        chain, cur, rev = [], start, False
-        unused.discard(start)
-        while True:
-            chain.append((cur, rev))
-            a, b = ends[cur]
-            end = a if rev else b
-            if end[0] == 1:
-                break
-            if end[0] == 0:
-                raise WriteBackError("a seam portion returns to the loop it started from")
-            nxt = [(i, ends[i][1][0] == end[0]) for i in sorted(unused)]
-            nxt = [(i, r) for i, r in nxt if r or ends[i][0][0] == end[0]]
-            if not nxt:
-                raise WriteBackError("a seam portion ends on an inner loop that nothing leaves")
-            cur, rev = nxt[0]
-            unused.discard(cur)
-        chains.append(chain)
-    if unused:
-        raise WriteBackError("seam portions that do not connect the two end loops")
-    return chains
-
-
 def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
     plans = {}
     for idx, polys in seams.items():
@@ -190,10 +140,10 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
             plan = Plan(idx, info, [])
             plan.orientation = faces.FindKey(idx + 1).Orientation()
             for poly in polys:
-                p, ea, eb = _orient_and_snap(info, poly, tol)
+                p, ea, eb = orient_and_snap(info, poly, tol)
                 plan.polylines.append(p)
                 plan.ends.append((ea, eb))
-            plan.chains = _chains(plan.ends)
+            plan.chains = seam_chains(plan.ends)
             if mode == "seam" and len(plan.chains) != 1:
                 raise WriteBackError(f"seam mode takes one seam per face, got {len(plan.chains)}")
             plans[idx] = plan
@@ -527,7 +477,7 @@ def seam_edge(face: TopoDS_Face, polyline: np.ndarray, tol: float) -> TopoDS_Edg
     """
     try:
         info = analyse_face(face)
-        poly, ea, eb = _orient_and_snap(info, polyline, tol)
+        poly, ea, eb = orient_and_snap(info, polyline, tol)
         ends = []
         loops = info.loops + info.holes
         for lid, pos, t in (ea, eb):

@@ -20,14 +20,16 @@ from OCP.gp import gp_Pnt
 from OCP.TopAbs import (
     TopAbs_COMPOUND,
     TopAbs_COMPSOLID,
+    TopAbs_EDGE,
     TopAbs_FACE,
     TopAbs_FORWARD,
     TopAbs_REVERSED,
     TopAbs_SHELL,
     TopAbs_SOLID,
+    TopAbs_VERTEX,
     TopAbs_WIRE,
 )
-from OCP.TopExp import TopExp_Explorer
+from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import (
     TopoDS,
@@ -42,12 +44,44 @@ from OCP.TopoDS import (
     TopoDS_Vertex,
     TopoDS_Wire,
 )
-from OCP.TopTools import TopTools_IndexedMapOfShape
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 from ._faceplan import WriteBackError, first_last
 from ._pcurve import piece_pcurve, rebased
 
-__all__ = ["Registry", "Piece", "rebuild_face_edges", "rebuild_shape"]
+__all__ = ["Registry", "Piece", "ShapeMaps", "index_map", "rebuild_face_edges", "rebuild_shape"]
+
+
+def index_map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
+    """``TopExp.MapShapes_s`` of one kind of sub-shape."""
+    m = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, m)
+    return m
+
+
+def _list(shapes) -> list:
+    return list(iter(shapes))
+
+
+class ShapeMaps:
+    """Index maps of a shape's faces, edges and vertices, and their adjacency."""
+
+    def __init__(self, shape: TopoDS_Shape):
+        self.faces = index_map(shape, TopAbs_FACE)
+        self.edges = index_map(shape, TopAbs_EDGE)
+        self.vertices = index_map(shape, TopAbs_VERTEX)
+        self.e2f = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, self.e2f)
+        self.v2e = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(shape, TopAbs_VERTEX, TopAbs_EDGE, self.v2e)
+
+    def edge_faces(self, edge) -> set[int]:
+        """0-based indices of the faces that use ``edge``."""
+        return {self.faces.FindIndex(f) - 1 for f in _list(self.e2f.FindFromKey(edge))}
+
+    def vertex_edges(self, vertex) -> set[int]:
+        """1-based indices of the edges that use ``vertex``."""
+        return {self.edges.FindIndex(e) for e in _list(self.v2e.FindFromKey(vertex))}
 
 
 def _pnt(edge: TopoDS_Edge, t: float) -> np.ndarray:

@@ -12,8 +12,17 @@ Two output modes (see issue 4):
     (FORWARD and REVERSED, its two pcurves one period apart), replacing the native seam.
 
 In both modes the loop edges are split at the seam end points and replaced in the
-neighbouring faces too, so the shape stays connected. A face whose write-back fails
-is kept unchanged (with a note) and the others are still seamed.
+neighbouring faces too, so the shape stays connected; split points of connected faces
+closer than the tolerance are merged, and a loop made of arcs of one circle (fused
+primitives) is merged into one edge once its extra vertices carry nothing. Inner loops
+(holes) are carried into the patch they lie in; a seam crossing a hole, given as
+portions loop -> hole -> loop, runs round part of the hole. A face whose write-back
+fails is kept unchanged (with a note) and the others are still seamed; OCCT errors are
+never raised to the caller.
+
+Modules: ``_faceplan`` (loops, snapping, fitting the seam pcurve), ``_topology``
+(split points, pieces, rebuilding faces and containers), ``_patches`` (the new faces),
+``_merge`` (merging arcs), ``_pcurve`` (curves on surfaces), ``_area`` (accurate areas).
 """
 
 from __future__ import annotations
@@ -30,10 +39,10 @@ from OCP.BRepGProp import BRepGProp
 from OCP.gp import gp_Pnt
 from OCP.GProp import GProp_GProps
 from OCP.Standard import Standard_Failure
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_VERTEX
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD
 from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
-from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
+from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from ._faceplan import (
     WriteBackError,
@@ -53,6 +62,7 @@ from ._patches import Cut, Plan, build_face
 from ._pcurve import edge_from_pcurve, fit_pcurve, uv_of
 from ._topology import (
     Registry,
+    ShapeMaps,
     make_pieces,
     rebuild_face_edges,
     rebuild_shape,
@@ -257,30 +267,9 @@ def _fit_cuts(plan: Plan, reg: Registry, tol: float):
         cut.length = cut.curve.LastParameter()
 
 
-def _list(shapes) -> list:
-    return list(iter(shapes))
-
-
 def _edge_point(edge: TopoDS_Edge, t: float) -> np.ndarray:
     p = BRepAdaptor_Curve(edge).Value(t)
     return np.array([p.X(), p.Y(), p.Z()])
-
-
-class _Maps:
-    def __init__(self, shape: TopoDS_Shape):
-        self.faces = _index_map(shape, TopAbs_FACE)
-        self.edges = _index_map(shape, TopAbs_EDGE)
-        self.vertices = _index_map(shape, TopAbs_VERTEX)
-        self.e2f = TopTools_IndexedDataMapOfShapeListOfShape()
-        TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, self.e2f)
-        self.v2e = TopTools_IndexedDataMapOfShapeListOfShape()
-        TopExp.MapShapesAndAncestors_s(shape, TopAbs_VERTEX, TopAbs_EDGE, self.v2e)
-
-    def edge_faces(self, edge) -> set[int]:
-        return {self.faces.FindIndex(f) - 1 for f in _list(self.e2f.FindFromKey(edge))}
-
-    def vertex_edges(self, vertex) -> set[int]:
-        return {self.edges.FindIndex(e) for e in _list(self.v2e.FindFromKey(vertex))}
 
 
 def _errors():
@@ -294,7 +283,7 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
-def _attempt(shape, maps: _Maps, seams, mode, tol, excluded, notes):
+def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
@@ -419,8 +408,11 @@ def write_seams(
     """
     if mode not in MODES:
         raise WriteBackError(f"mode must be one of {MODES}, got {mode!r}")
-    tol = float(tolerance) if tolerance else default_tolerance(shape)
-    maps = _Maps(shape)
+    try:
+        tol = float(tolerance) if tolerance else default_tolerance(shape)
+        maps = ShapeMaps(shape)
+    except _errors() as exc:
+        raise WriteBackError(f"not a usable shape: {_why(exc)}") from exc
     n_faces = maps.faces.Extent()
     notes: dict[int, str] = {}
     excluded: set[int] = set()
@@ -429,13 +421,17 @@ def write_seams(
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
-            built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams}
+            built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)
             break
         if built is not None:
             break
         notes.update(failed)
         excluded |= set(failed)
+    if built is None:
+        for i in seams:
+            if seams[i] and i not in notes:
+                notes[i] = "write-back failed: no consistent result"
     new_shape, replace, plans = built if built is not None else (shape, {}, {})
     valid = BRepCheck_Analyzer(new_shape).IsValid()
     if not valid and replace and BRepCheck_Analyzer(shape).IsValid():
@@ -452,7 +448,10 @@ def write_seams(
         if i in plans:
             parts = [p for c in plans[i].cuts if c.solved for p in c.pieces()]
             res.seam_edges = [p.edge for p in parts]
-            res.deviation = max(cut_deviation(p.edge, p.points) for p in parts)
+            try:
+                res.deviation = max(cut_deviation(p.edge, p.points) for p in parts)
+            except _errors():
+                res.deviation = float("nan")
         results.append(res)
     return WriteResult(new_shape, results, valid)
 

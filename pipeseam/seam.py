@@ -169,11 +169,44 @@ def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: f
     return circ, curve, kind
 
 
+SNAP = 0.1
+
+
+def _point_polyline_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """(k,) distance of each point P (k, 3) from the polyline Q (q, 3), in chunks."""
+    a, b = Q[:-1], Q[1:]
+    ab = b - a
+    L2 = np.maximum((ab * ab).sum(1), 1e-300)
+    out = np.empty(len(P))
+    for s in range(0, len(P), 256):
+        p = P[s : s + 256, None, :]
+        t = np.clip(((p - a) * ab).sum(2) / L2, 0.0, 1.0)
+        d = p - (a + t[..., None] * ab)
+        out[s : s + 256] = np.sqrt((d * d).sum(2).min(1))
+    return out
+
+
+def _hausdorff(A: np.ndarray, B: np.ndarray) -> float:
+    """Symmetric Hausdorff distance between two polylines' vertices and the other polyline."""
+    if len(A) < 2 or len(B) < 2:
+        return np.inf
+    return float(max(_point_polyline_distance(A, B).max(), _point_polyline_distance(B, A).max()))
+
+
 def continuous_seam(
     topo: MeshTopology, axis: np.ndarray, loops, start: int, anisotropy: float = 100.0, weight=None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous seam (7.2) inserted into the mesh: ``(V2, F2, path)``; raises SeamError."""
-    _, curve, kind = _streamline_curve(topo, axis, loops, start, anisotropy, weight)
+    """Continuous seam (7.2) inserted into the mesh: ``(V2, F2, path)``; raises SeamError.
+
+    Where the triangulation already has edges along the seam (within ``SNAP`` of a mean edge
+    length everywhere: the paper's tolerance-based vertex snapping), that edge path is the
+    seam and the mesh is returned unchanged.
+    """
+    circ, curve, kind = _streamline_curve(topo, axis, loops, start, anisotropy, weight)
+    edge_path = guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)
+    tol = SNAP * topo.mean_edge_length
+    if _hausdorff(topo.V[edge_path], curve.points) <= tol:
+        return topo.V, topo.F, edge_path
     try:
         return insert_polyline(topo, curve.nodes, curve.t, curve.faces)
     except SeamError:

@@ -194,3 +194,11 @@ def test_elongated_triangles_are_reported():
     assert any("elongated" in w for w in s.warnings)
     q = make_pipe("torus", 48, grid="jitter")
     assert not any("elongated" in w for w in pipeseam.solve_seam(q.vertices, q.faces).warnings)
+
+
+def test_continuous_keeps_existing_axial_edges(pipe_cache):
+    """Where the mesh has edges along the seam, the continuous seam is that edge path (no new vertices)."""
+    p = pipe_cache("torus", 48, "regular")
+    s = pipeseam.solve_seam(p.vertices, p.faces)
+    assert s.method == "continuous" and len(s.mesh[0]) == len(p.vertices)
+    assert p.theta_spread(s.polylines[0]) < 1e-6

@@ -10,6 +10,7 @@ The core works on plain ``(V, F)`` arrays (numpy/scipy only)::
 from __future__ import annotations
 
 from pipeseam.errors import MeshError, MissingDependencyError, PipeseamError, SeamError
+from pipeseam.flatten import flatten  # the function, not the module, is pipeseam.flatten
 from pipeseam.mesh_topology import MeshTopology, validate_mesh
 from pipeseam.seam import Seam, estimate_axis_field, solve_seam
 
@@ -23,6 +24,8 @@ __all__ = [
     "SeamError",
     "add_seams",
     "estimate_axis_field",
+    "flatten",
+    "mesh",
     "solve_seam",
     "validate_mesh",
 ]
@@ -30,9 +33,14 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
-    """``add_seams`` and ``BRepResult`` load the B-rep front end (OCP) on first use."""
+    """``add_seams``, ``BRepResult`` and ``mesh`` load the B-rep front end (OCP, gmsh) on
+    first use."""
     if name in ("add_seams", "BRepResult"):
         from pipeseam import api
 
         return getattr(api, name)
+    if name == "mesh":  # gmsh and OCP on first use
+        from pipeseam.meshing import mesh
+
+        return mesh
     raise AttributeError(f"module 'pipeseam' has no attribute {name!r}")

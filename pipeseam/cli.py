@@ -4,6 +4,8 @@
 
     pipeseam seam INPUT -o OUTPUT [--report REPORT.json] [--mode split|seam]
                   [--method continuous|edge|dijkstra] [--tolerance T] [--quiet]
+    pipeseam mesh INPUT -o OUTPUT.msh|.vtk|.inp [--size H] [--report REPORT.json]
+                  [--png PICTURE.png] [--quiet]
 
 Exit status 0 on success, 2 on bad input (a one-line ``pipeseam: error: ...``
 message on stderr, no traceback).
@@ -50,6 +52,14 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--angular-deflection", type=float, default=None,
                    help="tessellation angular tolerance in radians (default ~48 nodes/circle)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    m = sub.add_parser("mesh", help="seam a model and mesh it with gmsh (structured quads)")
+    m.add_argument("input", help="input model (.step, .stp, .brep)")
+    m.add_argument("-o", "--output", required=True, help="output mesh (.msh, .vtk, .inp, ...)")
+    m.add_argument("--size", type=float, default=None,
+                   help="element size in model units (default 1/40 of the model size)")
+    m.add_argument("--report", help="write the JSON mesh report here")
+    m.add_argument("--png", help="write a picture of the mesh here")
+    m.add_argument("-q", "--quiet", action="store_true", help="no summary")
     return p
 
 
@@ -158,6 +168,8 @@ def _summary(report: dict, seconds: float) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pipeseam`` command; returns the exit status."""
     args = _parser().parse_args(argv)
+    if args.command == "mesh":
+        return _mesh_command(args)
     try:
         from .errors import MissingDependencyError, PipeseamError
 
@@ -196,6 +208,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # pragma: no cover
         print("pipeseam: interrupted", file=sys.stderr)
         return 130
+
+
+def _mesh_command(args) -> int:
+    """``pipeseam mesh``: see :func:`pipeseam.meshing.mesh_file`."""
+    from .errors import MissingDependencyError, PipeseamError
+
+    try:
+        from .meshing import mesh_file, summary_line
+
+        report = mesh_file(args.input, args.output, args.report, size=args.size, png=args.png)
+    except (MissingDependencyError, PipeseamError, OSError) as exc:  # BRepError included
+        print(f"pipeseam: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet:
+        print(summary_line(report), file=sys.stderr)
+    return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,168 @@
+"""The four sides of the pipe patches and their node counts (used by :mod:`pipeseam.meshing`).
+
+A pipe patch of the split model is bounded by its two cuts (curves shared with the
+other patch of the same face) and two pieces of its loops.  A loop piece may consist
+of several curves, where a neighbouring face's seam ended somewhere else on the
+shared loop; then the patch has more than four curves and its four corners are the
+end points of its cuts (gmsh's ``setTransfiniteSurface(..., cornerTags=...)``).
+
+Node counts are solved globally: curves that are opposite single-curve sides of a
+patch form equivalence classes, each class starts at ``round(L / size)`` elements
+(``L`` the geometric mean of its lengths, or the longest), and as long as two opposite
+sides of some patch differ (sides of several curves), the coarser curve of the smaller
+side gets one more element; the counts only grow, so it ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PatchSides", "patch_sides", "solve_counts"]
+
+
+@dataclass
+class PatchSides:
+    """One patch: ``sides`` are four lists of curve tags in cyclic order (0 and 2 the
+    cuts when known, 1 and 3 the loop pieces), ``corners`` the four corner point tags."""
+
+    surface: int
+    sides: list[list[int]]
+    corners: list[int]
+
+
+def _ends(gmsh, c: int) -> list[int]:
+    return [abs(t) for _, t in gmsh.model.getBoundary([(1, c)], oriented=False)]
+
+
+def _cycle(gmsh, curves: list[int]) -> list[tuple[int, int, int]] | None:
+    """The curves of a boundary in cyclic order as (curve, from point, to point)."""
+    ends = {c: _ends(gmsh, c) for c in curves}
+    if any(len(e) != 2 or e[0] == e[1] for e in ends.values()):
+        return None
+    at: dict[int, list[int]] = {}
+    for c, (a, b) in ends.items():
+        at.setdefault(a, []).append(c)
+        at.setdefault(b, []).append(c)
+    if any(len(v) != 2 for v in at.values()):
+        return None
+    c0 = curves[0]
+    p = ends[c0][0]
+    out, c = [], c0
+    while True:
+        a, b = ends[c]
+        q = b if a == p else a
+        out.append((c, p, q))
+        nxt = [d for d in at[q] if d != c]
+        c, p = nxt[0], q
+        if c == c0:
+            break
+        if len(out) > len(curves):
+            return None
+    return out if len(out) == len(curves) else None
+
+
+def patch_sides(gmsh, s: int, cuts: set[int]) -> PatchSides | None:
+    """The four sides of surface ``s``; ``cuts`` are the curves known to be cuts.
+
+    Returns None when the boundary is not one cycle that splits into four sides.
+    """
+    curves = [abs(t) for _, t in gmsh.model.getBoundary([(2, s)], oriented=False)]
+    if len(set(curves)) != len(curves):
+        return None
+    cyc = _cycle(gmsh, curves)
+    if cyc is None:
+        return None
+    if len(cyc) == 4:
+        k0 = next((k for k, (c, _, _) in enumerate(cyc) if c in cuts), 0)
+        cyc = cyc[k0:] + cyc[:k0]
+        return PatchSides(s, [[c] for c, _, _ in cyc], [p for _, p, _ in cyc])
+    ks = [k for k, (c, _, _) in enumerate(cyc) if c in cuts]
+    if len(ks) != 2 or (ks[1] - ks[0]) in (1, len(cyc) - 1):
+        return None
+    cyc = cyc[ks[0]:] + cyc[:ks[0]]
+    k1 = ks[1] - ks[0]
+    sides = [[cyc[0][0]], [c for c, _, _ in cyc[1:k1]], [cyc[k1][0]],
+             [c for c, _, _ in cyc[k1 + 1:]]]
+    corners = [cyc[0][1], cyc[1][1], cyc[k1][1], cyc[k1 + 1][1]]
+    return PatchSides(s, sides, corners)
+
+
+def _classes(patches: list[PatchSides]) -> dict[int, int]:
+    """Curve -> class root, linking the single curves of opposite sides."""
+    parent: dict[int, int] = {}
+
+    def find(c: int) -> int:
+        while parent.setdefault(c, c) != c:
+            parent[c] = parent[parent[c]]
+            c = parent[c]
+        return c
+
+    for p in patches:
+        for a, b in ((0, 2), (1, 3)):
+            for c in p.sides[a] + p.sides[b]:
+                find(c)
+            if len(p.sides[a]) == 1 and len(p.sides[b]) == 1:
+                parent[find(p.sides[a][0])] = find(p.sides[b][0])
+    return {c: find(c) for c in list(parent)}
+
+
+def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: float,
+                 min_elements: int = 2, rule: str = "balanced",
+                 max_rounds: int = 100000) -> dict[int, int] | None:
+    """Elements per curve so that opposite sides of every patch have equal totals.
+
+    Parameters
+    ----------
+    patches : list of PatchSides
+    lengths : dict
+        Curve tag -> length.
+    size : float
+        Target element size.
+    min_elements : int
+        Fewest elements on a side.
+    rule : {"balanced", "longest"}
+        The start count of a class of curves linked through opposite sides: from the
+        geometric mean of their lengths ("balanced": the elements' aspect ratios are
+        spread evenly, e.g. over the inner and outer side of an elbow) or from the
+        longest ("longest": no element longer than ``size``).
+    max_rounds : int
+        Give up (None) after this many increments.
+
+    Returns
+    -------
+    dict or None
+        Curve tag -> number of elements.
+    """
+    if rule not in ("balanced", "longest"):
+        raise ValueError(f"rule must be 'balanced' or 'longest', got {rule!r}")
+    root = _classes(patches)
+    members: dict[int, list[float]] = {}
+    for c, r in root.items():
+        members.setdefault(r, []).append(lengths[c])
+    ref = {r: float(np.exp(np.mean(np.log(np.maximum(ls, 1e-300))))) if rule == "balanced"
+           else max(ls) for r, ls in members.items()}
+    n = {c: max(1, int(round(ref[root[c]] / size))) for c in root}
+    for p in patches:
+        for side in p.sides:
+            while sum(n[c] for c in side) < min_elements:
+                c = max(side, key=lambda c: lengths[c] / n[c])
+                n[c] += 1
+    rounds = 0
+    changed = True
+    while changed:
+        changed = False
+        for p in patches:
+            for a, b in ((0, 2), (1, 3)):
+                sa, sb = (sum(n[c] for c in p.sides[k]) for k in (a, b))
+                while sa != sb:
+                    small = p.sides[a] if sa < sb else p.sides[b]
+                    c = max(small, key=lambda c: lengths[c] / n[c])
+                    n[c] += 1
+                    sa, sb = (sum(n[c] for c in p.sides[k]) for k in (a, b))
+                    changed = True
+                    rounds += 1
+                    if rounds > max_rounds:
+                        return None
+    return n

@@ -1,0 +1,498 @@
+"""Structured quad meshes of seamed models through gmsh (``pipeseam mesh``).
+
+The model is seamed in split mode (every pipe face cut into four-sided patches),
+written as BREP and read by gmsh (gmsh bundles its own OCCT: shapes are exchanged by
+file only, never by pointer).  Every pipe patch is meshed transfinite and recombined:
+a structured quad grid.  Node counts are solved globally so that the mesh is
+conforming: the curves that must carry the same number of nodes (opposite sides of
+each patch) form equivalence classes, and each class gets ``round(longest / size)``
+elements.  The other faces are meshed with gmsh's quad algorithm (Frontal-Delaunay for
+quads, recombined), their boundary nodes fixed by the same curves.
+
+``structured=False`` is the anchor: gmsh alone on the unseamed model, quasi-structured
+quads (``Mesh.Algorithm = 11``, ``Mesh.RecombineAll = 1``).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeseam import mesh_quality as mq
+from pipeseam._patch_sides import patch_sides, solve_counts
+from pipeseam.errors import PipeseamError, require
+
+__all__ = ["FORMATS", "MeshResult", "SurfaceMesh", "mesh", "mesh_file"]
+
+#: Output formats (by extension) that gmsh writes.
+FORMATS = (".msh", ".vtk", ".inp", ".unv", ".bdf", ".mesh")
+
+#: gmsh element type numbers.
+_TRI, _QUAD = 2, 3
+
+
+@dataclass
+class SurfaceMesh:
+    """The mesh of one gmsh surface (one face of the seamed model).
+
+    Attributes
+    ----------
+    tag : int
+        gmsh surface tag.
+    input_face : int
+        Index of the input face it comes from (``TopExp.MapShapes_s`` order), -1 if unknown.
+    role : str
+        The input face's role ("pipe", "near_planar", "other").
+    structured : bool
+        Meshed transfinite (a pipe patch).
+    quads : (q, 4) int
+        Quadrilaterals, rows of :attr:`MeshResult.nodes`.
+    triangles : (t, 3) int
+    quality : (q + t,) float
+        gmsh ``minSICN`` per element, quads first.
+    """
+
+    tag: int
+    input_face: int
+    role: str
+    structured: bool
+    quads: np.ndarray
+    triangles: np.ndarray
+    quality: np.ndarray
+    param: dict = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class MeshResult:
+    """What :func:`mesh` produced.
+
+    Attributes
+    ----------
+    nodes : (n, 3) float
+        Node coordinates.
+    surfaces : list of SurfaceMesh
+    report : dict
+        The mesh report (the JSON of ``pipeseam mesh --report``): ``size``,
+        ``elements``, ``requested_elements``, ``conforming``, ``overall``, ``pipe`` and
+        per input face ``faces``; see :func:`mesh`.
+    shape : object
+        The seamed shape that was meshed (OCP ``TopoDS_Shape``).
+    seam_report : dict or None
+        The report of :func:`pipeseam.add_seams` (None for ``structured=False``).
+    output : Path or None
+        The mesh file written.
+    """
+
+    nodes: np.ndarray
+    surfaces: list[SurfaceMesh]
+    report: dict
+    shape: Any = None
+    seam_report: dict | None = None
+    output: Path | None = None
+    curves: dict = field(default_factory=dict)
+
+
+def _face_props(shape) -> tuple[np.ndarray, np.ndarray]:
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    from pipeseam.occ import faces_of
+
+    cents, areas = [], []
+    for f in faces_of(shape):
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(f, props, 1e-7)
+        c = props.CentreOfMass()
+        cents.append((c.X(), c.Y(), c.Z()))
+        areas.append(props.Mass())
+    return np.array(cents, dtype=float).reshape(-1, 3), np.array(areas, dtype=float)
+
+
+def _match_surfaces(gmsh, cents: np.ndarray, areas: np.ndarray, scale: float) -> dict[int, int]:
+    """gmsh surface tag -> index of the shape's face (by centre of mass and area)."""
+    from scipy.optimize import linear_sum_assignment
+
+    tags = [t for _, t in gmsh.model.getEntities(2)]
+    gc = np.array([gmsh.model.occ.getCenterOfMass(2, t) for t in tags]).reshape(-1, 3)
+    ga = np.array([gmsh.model.occ.getMass(2, t) for t in tags])
+    cost = (np.linalg.norm(gc[:, None] - cents[None], axis=2) / scale
+            + np.abs(ga[:, None] - areas[None]) / np.maximum(areas[None], 1e-300))
+    rows, cols = linear_sum_assignment(cost)
+    return {tags[r]: int(c) for r, c in zip(rows, cols, strict=True)}
+
+
+def _roles(seam_report: dict, n_out: int, structured: bool) -> tuple[list, list, list]:
+    """Per output face: input face index, role, and whether it is a pipe patch."""
+    inp, role, patch = [-1] * n_out, ["other"] * n_out, [False] * n_out
+    for f in seam_report["faces"]:
+        outs = f["output_faces"] if structured else [f["index"]]
+        for k in outs:
+            inp[k], role[k] = f["index"], f["role"]
+            patch[k] = structured and f["role"] == "pipe" and bool(f["seams"])
+    return inp, role, patch
+
+
+def _cuts(gmsh, patches: list[int], face_of_patch: dict[int, int]) -> set[int]:
+    """Curves between two patches of the same input face (the cuts of split mode)."""
+    pset, out = set(patches), set()
+    for t in patches:
+        for _, c in gmsh.model.getBoundary([(2, t)], oriented=False):
+            up = [int(u) for u in gmsh.model.getAdjacencies(1, abs(c))[0]]
+            if len(up) == 2 and all(u in pset for u in up) and \
+                    face_of_patch[up[0]] == face_of_patch[up[1]]:
+                out.add(abs(c))
+    return out
+
+
+def _default_size(shape) -> float:
+    from pipeseam.occ.tessellate import model_size
+
+    return model_size(shape) / 40.0
+
+
+def _elements(gmsh, s: int, row: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    types, etags, enodes = gmsh.model.mesh.getElements(2, s)
+    quads, tris, qtags, ttags = np.zeros((0, 4), int), np.zeros((0, 3), int), [], []
+    for t, et, en in zip(types, etags, enodes, strict=True):
+        en = row[np.asarray(en, dtype=np.int64)]
+        if t == _QUAD:
+            quads, qtags = en.reshape(-1, 4), list(et)
+        elif t == _TRI:
+            tris, ttags = en.reshape(-1, 3), list(et)
+        else:  # pragma: no cover - second-order elements are not asked for
+            raise PipeseamError(f"unexpected gmsh element type {t} on surface {s}")
+    tags = qtags + ttags
+    q = np.asarray(gmsh.model.mesh.getElementQualities(tags, "minSICN")) if tags else np.zeros(0)
+    return quads, tris, q
+
+
+def _conformity(gmsh, row: np.ndarray, surf_edges: dict[int, set]) -> tuple[bool, int]:
+    """Whether every mesh edge of every curve is an element edge of each surface it bounds."""
+    bad = 0
+    for _, c in gmsh.model.getEntities(1):
+        types, _, enodes = gmsh.model.mesh.getElements(1, c)
+        if not len(types):
+            continue
+        e = np.sort(row[np.asarray(enodes[0], dtype=np.int64)].reshape(-1, 2), axis=1)
+        ce = set(map(tuple, e.tolist()))
+        up, _ = gmsh.model.getAdjacencies(1, c)
+        for s in up:
+            bad += len(ce - surf_edges.get(int(s), set()))
+    return bad == 0, bad
+
+
+def _summary(surfs: list[SurfaceMesh]) -> dict:
+    nq = sum(len(s.quads) for s in surfs)
+    nt = sum(len(s.triangles) for s in surfs)
+    q = np.concatenate([s.quality for s in surfs]) if surfs else np.zeros(0)
+    return {"elements": nq + nt, "quads": nq,
+            "quad_share": round(nq / (nq + nt), 4) if nq + nt else None,
+            "min_sicn": mq.quality_stats(q)}
+
+
+def _face_entry(index: int, role: str, surfs: list[SurfaceMesh], nodes: np.ndarray,
+                pipe: bool) -> dict:
+    entry = {"index": index, "role": role, "surfaces": [s.tag for s in surfs],
+             "structured": all(s.structured for s in surfs), **_summary(surfs)}
+    if not pipe:
+        return entry
+    quads = np.vstack([s.quads for s in surfs])
+    tris = np.vstack([s.triangles for s in surfs])
+    irr, interior = mq.irregular_interior(quads, tris)
+    entry.update({"interior_nodes": interior, "irregular_interior": irr,
+                  "irregular_share": round(irr / interior, 5) if interior else 0.0})
+    blocks = [(s.quads, s.triangles) for s in surfs]
+    axis = mq.face_axis_field(nodes, *mq.oriented_blocks(blocks))
+    entry["axis_angle_deg"] = entry["circumferential_angle_deg"] = None
+    entry["axis_angle_core_deg"] = None
+    if axis is None or not len(quads):
+        return entry
+    edges = np.vstack([s.param["edges"] for s in surfs])
+    hint = mq.node_axis_on_edges(edges, axis)
+    core = mq.axis_alignment(nodes, edges, hint)
+    entry["axis_angle_core_deg"] = core["axial_deg"]
+    du, dv, nn = (np.vstack([s.param[k] for s in surfs]) for k in ("du", "dv", "normal"))
+    par = mq.parameter_axis(du, dv, nn, hint)
+    al = mq.axis_alignment(nodes, edges, par) if par is not None else core
+    entry["axis_angle_deg"] = al["axial_deg"]
+    entry["circumferential_angle_deg"] = al["circumferential_deg"]
+    return entry
+
+
+def _parameter_directions(gmsh, s: int, nodes: np.ndarray, quads: np.ndarray) -> dict:
+    """Surface derivatives and normals at the mid-points of the quads' edges."""
+    edges = np.unique(mq.element_edges(quads), axis=0)
+    if not len(edges):
+        z = np.zeros((0, 3))
+        return {"edges": edges.reshape(-1, 2), "du": z, "dv": z, "normal": z}
+    mid = 0.5 * (nodes[edges[:, 0]] + nodes[edges[:, 1]])
+    uv = np.asarray(gmsh.model.getParametrization(2, s, mid.ravel().tolist()))
+    d = np.asarray(gmsh.model.getDerivative(2, s, uv.tolist())).reshape(-1, 6)
+    n = np.asarray(gmsh.model.getNormal(s, uv.tolist())).reshape(-1, 3)
+    return {"edges": edges, "du": d[:, :3], "dv": d[:, 3:], "normal": n}
+
+
+def _pipe_summary(faces: list[dict], surfs: list[SurfaceMesh]) -> dict:
+    pipes = [f for f in faces if f["role"] == "pipe"]
+    ps = [s for s in surfs if s.role == "pipe"]
+    out = _summary(ps)
+    irr = sum(f.get("irregular_interior", 0) for f in pipes)
+    inn = sum(f.get("interior_nodes", 0) for f in pipes)
+    out["irregular_share"] = round(irr / inn, 5) if inn else 0.0
+    angles = [(f["axis_angle_deg"], f["elements"]) for f in pipes
+              if f.get("axis_angle_deg") is not None]
+    out["axis_angle_deg"] = round(sum(a * n for a, n in angles) / sum(n for _, n in angles),
+                                  3) if angles else None
+    out["faces"] = len(pipes)
+    return out
+
+
+def mesh(shape: Any, size: float | None = None, output: str | Path | None = None, *,
+         structured: bool = True, seam_report: dict | None = None,
+         min_elements: int = 2, counts: str = "balanced", **seam_options: Any) -> MeshResult:
+    """Seam a model (split mode) and mesh it with gmsh: structured quads on the pipe faces.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape, CadQuery or build123d shape
+        The model.
+    size : float, optional
+        Target element size in model units; default 1/40 of the bounding-box diagonal.
+    output : str or Path, optional
+        Write the mesh here; the format follows the extension (:data:`FORMATS`:
+        ``.msh``, ``.vtk``, ``.inp`` (Abaqus/CalculiX), ...).
+    structured : bool
+        True: our seams and transfinite patches.  False: gmsh alone on the unseamed
+        model (quasi-structured quads, ``Mesh.Algorithm = 11``, ``RecombineAll``), for
+        comparison.
+    seam_report : dict, optional
+        With ``structured=False``: the report of :func:`pipeseam.add_seams` on the same
+        shape, for the face roles (else they are classified afresh).
+    min_elements : int
+        Fewest elements on a side of a pipe patch.
+    counts : {"balanced", "longest"}
+        Node counts of a class of curves that must match (opposite sides of patches):
+        from the geometric mean of their lengths / size (default; the aspect ratios of
+        the elements are spread evenly, over the inner and outer side of an elbow, or a
+        fillet ring and the thinner cylinder it joins) or from the longest / size.
+    **seam_options
+        Passed to :func:`pipeseam.add_seams` (``linear_deflection``, ``tolerance``, ...).
+
+    Returns
+    -------
+    MeshResult
+        ``.report``: ``size``, ``structured``, ``nodes``, ``elements``,
+        ``requested_elements`` (total area / size**2), ``conforming`` (every curve's mesh
+        edges are element edges of every surface it bounds) and ``nonconforming_edges``,
+        ``overall`` and ``pipe`` summaries (``quad_share``, ``min_sicn`` {min, p5, mean},
+        for pipes also ``irregular_share`` of interior nodes with valence != 4 and
+        ``axis_angle_deg``, the mean angle of axial element edges to the axis direction:
+        orthogonal, in the tangent plane, to the surface's circumferential parameter
+        direction, the parameter chosen by the axis field of the core solve on the
+        face's mesh (``axis_angle_core_deg``: to that field itself)), and ``faces``: the
+        same per input face.
+
+    Raises
+    ------
+    MissingDependencyError
+        gmsh (``pip install 'pipeseam[mesh]'``) or OCP is missing.
+    PipeseamError
+        An unknown output extension or a non-positive size.
+    """
+    require("OCP", "cad")
+    gmsh = require("gmsh", "mesh")
+    from pipeseam.api import add_seams
+    from pipeseam.occ.io import _quiet_native_output, to_topods, write_shape
+
+    if output is not None and Path(output).suffix.lower() not in FORMATS:
+        raise PipeseamError(f"{output}: unknown mesh format (use one of {', '.join(FORMATS)})")
+    if counts not in ("balanced", "longest"):
+        raise PipeseamError(f"counts must be 'balanced' or 'longest', got {counts!r}")
+    if size is not None and not size > 0:
+        raise PipeseamError(f"size must be positive, got {size}")
+    src = to_topods(shape)
+    if structured:
+        res = add_seams(src, mode="split", **seam_options)
+        model, seam_report = to_topods(res.shape), res.report
+    else:
+        model = src
+        if seam_report is None:
+            seam_report = _classify_only(src)
+    h = float(size) if size is not None else _default_size(model)
+    cents, areas = _face_props(model)
+    inp, role, patch = _roles(seam_report, len(areas), structured)
+    with tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp:
+        brep = write_shape(model, Path(tmp) / "model.brep")
+        with _quiet_native_output():
+            gmsh.initialize(["", "-noenv"])
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            result = _mesh_in_session(gmsh, brep, h, cents, areas, inp, role, patch,
+                                      structured, min_elements, output, rule=counts)
+        finally:
+            gmsh.finalize()
+    result.shape = model
+    result.seam_report = seam_report if structured else None
+    loops = {f["index"]: f.get("loops") for f in seam_report["faces"]}
+    for f in result.report["faces"]:
+        f["loops"] = loops.get(f["index"])
+    return result
+
+
+def _classify_only(shape) -> dict:
+    """A seam-report-like dict of face roles, without seaming (for ``structured=False``)."""
+    from pipeseam.occ.classify import classify_faces
+    from pipeseam.occ.refine import DEFAULT_ANGULAR_DEFLECTION
+    from pipeseam.occ.tessellate import model_size, tessellate
+
+    fms = tessellate(shape, None, DEFAULT_ANGULAR_DEFLECTION)
+    roles = classify_faces(fms, model_size(shape))
+    return {"faces": [{"index": fm.index, "role": r.role, "seams": [], "loops": len(fm.loops),
+                       "output_faces": [fm.index]} for fm, r in zip(fms, roles, strict=True)]}
+
+
+def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
+                     structured: bool, min_elements: int, output,
+                     relocate: bool = True, rule: str = "balanced") -> MeshResult:
+    gmsh.model.add("pipeseam")
+    gmsh.model.occ.importShapes(str(brep))
+    gmsh.model.occ.synchronize()
+    scale = float(np.ptp(cents, axis=0).max()) if len(cents) > 1 else 1.0
+    face_of = _match_surfaces(gmsh, cents, areas, max(scale, h))
+    tags = sorted(face_of)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    patches = [t for t in tags if patch[face_of[t]]]
+    if structured:
+        gmsh.option.setNumber("Mesh.Algorithm", 8)  # Frontal-Delaunay for quads
+        inp_of = {t: inp[face_of[t]] for t in tags}
+        cuts = _cuts(gmsh, patches, inp_of)
+        sides = {t: patch_sides(gmsh, t, cuts) for t in patches}
+        sides = {t: ps for t, ps in sides.items() if ps is not None}
+        lengths = {c: gmsh.model.occ.getMass(1, c) for ps in sides.values()
+                   for side in ps.sides for c in side}
+        counts = solve_counts(list(sides.values()), lengths, h, min_elements, rule) or {}
+        if not counts:
+            sides = {}
+        patches = [t for t in patches if t in sides]
+        for c, n in counts.items():
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        for t in patches:
+            gmsh.model.mesh.setTransfiniteSurface(t, "Left", sides[t].corners)
+        for t in tags:
+            gmsh.model.mesh.setRecombine(2, t)
+    else:
+        gmsh.option.setNumber("Mesh.Algorithm", 11)  # quasi-structured quads
+        gmsh.option.setNumber("Mesh.RecombineAll", 1)
+        patches = []
+    gmsh.model.mesh.generate(2)
+    moved = {}
+    if structured and relocate and patches:
+        from pipeseam._structured import relocate_patches
+
+        moved = relocate_patches(gmsh, [sides[t] for t in patches], inp_of, cuts, h)
+
+    ntags, coords, _ = gmsh.model.mesh.getNodes()
+    ntags = np.asarray(ntags, dtype=np.int64)
+    row = np.full(int(ntags.max()) + 1, -1, dtype=np.int64)
+    row[ntags] = np.arange(len(ntags))
+    nodes = np.asarray(coords, dtype=float).reshape(-1, 3)
+    surfs = []
+    for t in tags:
+        quads, tris, q = _elements(gmsh, t, row)
+        k = face_of[t]
+        surfs.append(SurfaceMesh(t, inp[k], role[k], t in patches, quads, tris, q))
+        if role[k] == "pipe":
+            surfs[-1].param = _parameter_directions(gmsh, t, nodes, quads)
+    surf_edges = {s.tag: set(map(tuple, mq.element_edges(s.quads, s.triangles).tolist()))
+                  for s in surfs}
+    conforming, n_bad = _conformity(gmsh, row, surf_edges)
+    if output is not None:
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        gmsh.write(str(output))
+
+    by_face: dict[int, list[SurfaceMesh]] = {}
+    for s in surfs:
+        by_face.setdefault(s.input_face, []).append(s)
+    faces = [_face_entry(i, ss[0].role, ss, nodes, ss[0].role == "pipe")
+             for i, ss in sorted(by_face.items())]
+    report = {"size": h, "structured": structured, "nodes": int(len(nodes)),
+              **{k: v for k, v in _summary(surfs).items() if k == "elements"},
+              "requested_elements": int(round(float(np.sum(areas)) / h ** 2)),
+              "conforming": conforming, "nonconforming_edges": n_bad,
+              "transfinite_patches": len(patches), "relocated": moved,
+              "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
+              "faces": faces, "output": str(output) if output is not None else None}
+    curves = {}
+    for _, c in gmsh.model.getEntities(1):
+        _, _, en = gmsh.model.mesh.getElements(1, c)
+        if len(en):
+            curves[c] = row[np.asarray(en[0], dtype=np.int64)].reshape(-1, 2)
+    return MeshResult(nodes, surfs, report, output=Path(output) if output else None,
+                      curves=curves)
+
+
+def mesh_file(input_path: str | Path, output_path: str | Path,
+              report_path: str | Path | None = None, *, size: float | None = None,
+              png: str | Path | None = None, png_size: tuple[int, int] = (1000, 800)
+              ) -> dict:
+    """Read a model, seam and mesh it, write the mesh (and report, picture); the code
+    path of ``pipeseam mesh``.
+
+    Returns
+    -------
+    dict
+        The mesh report with ``input``, ``output`` and ``seams`` (the seam report's
+        per-face roles and notes) added.
+
+    Raises
+    ------
+    pipeseam.occ.BRepError
+        Unreadable input.
+    PipeseamError
+        Unknown output format, bad size.
+    """
+    import json
+
+    from pipeseam.occ.io import read_shape
+
+    output_path = Path(output_path)
+    if output_path.suffix.lower() not in FORMATS:
+        raise PipeseamError(f"{output_path}: unknown mesh format "
+                            f"(use one of {', '.join(FORMATS)})")
+    for p in (report_path, png):
+        if p is not None and not Path(p).parent.resolve().is_dir():
+            raise PipeseamError(f"{p}: the directory does not exist")
+    res = mesh(read_shape(input_path), size=size, output=output_path)
+    report = {"input": str(input_path), **res.report, "output": str(output_path),
+              "seams": {"valid": res.seam_report["valid"], "note": res.seam_report["note"],
+                        "faces": [{k: f[k] for k in ("index", "role", "method", "note",
+                                                     "output_faces")}
+                                  for f in res.seam_report["faces"]]}}
+    if png is not None:
+        from pipeseam.render import render_mesh
+
+        render_mesh(res, png, size=png_size, title=_title(report))
+        report["png"] = str(png)
+    if report_path is not None:
+        Path(report_path).write_text(json.dumps(report, indent=1))
+    return report
+
+
+def _title(report: dict) -> str:
+    p = report["pipe"]
+    q = p["min_sicn"]
+    if q["min"] is None:
+        return f"{report['elements']} elements"
+    return (f"{report['elements']} elements; pipe faces: {100 * p['quad_share']:.0f}% quads, "
+            f"minSICN min {q['min']:.2f} mean {q['mean']:.2f}, "
+            f"{100 * p['irregular_share']:.1f}% irregular nodes")
+
+
+def summary_line(report: dict) -> str:
+    """The one-line summary ``pipeseam mesh`` prints on stderr."""
+    return f"pipeseam: {_title(report)}, conforming: {report['conforming']} -> {report['output']}"

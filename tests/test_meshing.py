@@ -1,0 +1,143 @@
+"""``pipeseam mesh``: structured quads on the seamed fixtures through gmsh; report, formats, PNG."""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+pytest.importorskip("cadquery")
+pytest.importorskip("gmsh")
+
+from scipy.spatial import cKDTree  # noqa: E402
+
+from pipeseam.cli import main  # noqa: E402
+from pipeseam.mesh_quality import edge_use_counts, element_edges  # noqa: E402
+from pipeseam.meshing import mesh  # noqa: E402
+from pipeseam.occ import write_shape  # noqa: E402
+from pipeseam.occ.tessellate import model_size  # noqa: E402
+from tests._brep_checks import fixture  # noqa: E402
+
+#: Fixtures that add_seams seams completely (sweeps along 3-D curves, a Frenet sweep,
+#: line-arc-line runs, a fused bend, a fillet ring, a hollow pipe).
+CASES = ["line_arc_line_sweep", "fused_bend", "rmf_sweep_circle_3d_spline",
+         "frenet_helix_sweep", "hollow_pipe", "pipe_on_plate_fillet"]
+
+
+@functools.lru_cache(maxsize=None)
+def meshed(name: str):
+    return mesh(fixture(name).shape)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_pipe_faces_get_structured_quads(name):
+    res = meshed(name)
+    rep = res.report
+    pipes = [f for f in rep["faces"] if f["role"] == "pipe"]
+    assert len(pipes) == fixture(name).expected_pipes
+    assert rep["transfinite_patches"] == 2 * len(pipes)
+    for f in pipes:
+        assert f["structured"] and f["quad_share"] == 1.0, f
+        if f["loops"] == 2:
+            assert f["irregular_interior"] == 0, f
+        assert f["min_sicn"]["min"] >= 0.85, f
+        assert f["min_sicn"]["mean"] >= 0.95, f
+        assert f["axis_angle_deg"] is not None and f["axis_angle_deg"] <= 5.0, f
+    p = rep["pipe"]
+    assert p["quad_share"] == 1.0 and p["irregular_share"] == 0.0
+    assert p["min_sicn"]["min"] >= 0.85 and p["min_sicn"]["mean"] >= 0.95
+    assert p["axis_angle_deg"] <= 5.0
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_mesh_is_conforming(name):
+    res = meshed(name)
+    assert res.report["conforming"] and res.report["nonconforming_edges"] == 0
+    # closed solids: every element edge is shared by exactly two elements of the model
+    edges = np.vstack([element_edges(s.quads, s.triangles) for s in res.surfaces])
+    _, counts = edge_use_counts(edges)
+    assert np.all(counts == 2), np.bincount(counts)
+    # and no two nodes sit on the same spot (a duplicated node would be a crack)
+    used = np.unique(edges)
+    tol = 1e-7 * model_size(res.shape)
+    pairs = cKDTree(res.nodes[used]).query_pairs(tol)
+    assert not pairs
+    # every curve's mesh edges are element edges of each face it bounds
+    surf_edges = {s.tag: set(map(tuple, element_edges(s.quads, s.triangles).tolist()))
+                  for s in res.surfaces}
+    all_edges = set().union(*surf_edges.values())
+    for e in res.curves.values():
+        assert set(map(tuple, np.sort(e, axis=1).tolist())) <= all_edges
+
+
+def test_requested_size_is_respected():
+    res = meshed("hollow_pipe")
+    rep = res.report
+    assert 0.8 <= rep["elements"] / rep["requested_elements"] <= 1.25
+    coarse = mesh(fixture("hollow_pipe").shape, size=2.0 * rep["size"])
+    assert coarse.report["elements"] < 0.4 * rep["elements"]
+
+
+def test_gmsh_alone_anchor_runs():
+    seam_report = meshed("hollow_pipe").seam_report
+    res = mesh(fixture("hollow_pipe").shape, structured=False, seam_report=seam_report)
+    rep = res.report
+    assert not rep["structured"] and rep["transfinite_patches"] == 0
+    assert rep["pipe"]["faces"] == 2 and rep["pipe"]["quad_share"] > 0.9
+    assert rep["conforming"]
+
+
+@pytest.fixture(scope="module")
+def hollow_step(tmp_path_factory):
+    return write_shape(fixture("hollow_pipe").shape,
+                       tmp_path_factory.mktemp("mesh") / "hollow.step")
+
+
+@pytest.mark.parametrize("ext", [".msh", ".vtk", ".inp"])
+def test_cli_writes_mesh_formats(ext, hollow_step, tmp_path, capsys):
+    out, rep = tmp_path / f"m{ext}", tmp_path / "r.json"
+    assert main(["mesh", str(hollow_step), "-o", str(out), "--report", str(rep),
+                 "--size", "1.5"]) == 0
+    err = capsys.readouterr().err
+    assert "100% quads" in err and "conforming: True" in err
+    text = out.read_text(errors="replace")
+    head = {".msh": "$MeshFormat", ".vtk": "# vtk DataFile", ".inp": "*Heading"}[ext]
+    assert text.startswith(head) or head in text[:200]
+    report = json.loads(rep.read_text())
+    assert report["output"] == str(out) and report["size"] == 1.5
+    assert report["pipe"]["quad_share"] == 1.0 and report["seams"]["valid"]
+
+
+def test_cli_png_has_the_requested_size(hollow_step, tmp_path):
+    import matplotlib.image as mpimg
+
+    png = tmp_path / "m.png"
+    assert main(["mesh", str(hollow_step), "-o", str(tmp_path / "m.msh"), "--png", str(png),
+                 "--quiet"]) == 0
+    img = mpimg.imread(png)
+    assert img.shape[:2] == (800, 1000)
+    assert png.stat().st_size > 10_000 and float(img[..., :3].std()) > 0.02
+
+
+def test_render_seams_picture(tmp_path):
+    import matplotlib.image as mpimg
+
+    import pipeseam
+    from pipeseam.render import render_seams
+
+    shape = fixture("line_arc_line_sweep").shape
+    res = pipeseam.add_seams(shape)
+    path = render_seams(shape, res.report, tmp_path / "s.png", size=(400, 300),
+                        axis_field=True, title="seams")
+    assert mpimg.imread(path).shape[:2] == (300, 400)
+
+
+def test_cli_mesh_bad_input(tmp_path, capsys):
+    assert main(["mesh", str(tmp_path / "missing.step"), "-o", str(tmp_path / "o.msh")]) == 2
+    assert "pipeseam: error:" in capsys.readouterr().err
+    src = write_shape(fixture("hollow_pipe").shape, tmp_path / "h.brep")
+    assert main(["mesh", str(src), "-o", str(tmp_path / "o.xyz")]) == 2
+    assert "unknown mesh format" in capsys.readouterr().err

@@ -3,7 +3,8 @@
 ::
 
     pipeseam seam INPUT -o OUTPUT [--report REPORT.json] [--mode split|seam]
-                  [--method continuous|edge|dijkstra] [--tolerance T] [--quiet]
+                  [--method continuous|edge|dijkstra] [--tolerance T] [--no-groups]
+                  [--quiet]
     pipeseam mesh INPUT -o OUTPUT.msh|.vtk|.inp [--size H] [--report REPORT.json]
                   [--png PICTURE.png] [--quiet]
 
@@ -51,6 +52,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="tessellation chordal tolerance (default 1e-3 of the model size)")
     s.add_argument("--angular-deflection", type=float, default=None,
                    help="tessellation angular tolerance in radians (default ~48 nodes/circle)")
+    s.add_argument("--no-groups", action="store_true",
+                   help="seam every pipe face on its own (default: connected faces as "
+                        "groups, their seams meeting on the shared loops)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     m = sub.add_parser("mesh", help="seam a model and mesh it with gmsh (structured quads)")
     m.add_argument("input", help="input model (.step, .stp, .brep)")
@@ -106,6 +110,7 @@ def seam_file(
     linear_deflection: float | None = None,
     angular_deflection: float | None = None,
     progress=None,
+    groups: bool = True,
 ) -> tuple[dict, dict]:
     """Read a model, seam it, write the output (and the report); the CLI's code path.
 
@@ -136,7 +141,7 @@ def seam_file(
     t1 = time.perf_counter()
     res = run_pipeline(shape, mode=mode, method=method, linear_deflection=linear_deflection,
                        angular_deflection=angular_deflection, progress=progress,
-                       tolerance=tolerance)
+                       tolerance=tolerance, groups=groups)
     t2 = time.perf_counter()
     unchanged = res.shape.IsSame(shape) and not any(f["seams"] for f in res.report["faces"])
     if unchanged and _kind(Path(input_path)) == _kind(output_path):
@@ -148,7 +153,7 @@ def seam_file(
     report = dict(res.report)
     report["input"], report["output"] = str(input_path), str(output_path)
     report = {k: report[k] for k in ("input", "output", "valid", "mode", "method", "note",
-                                     "faces")}
+                                     "groups", "faces")}
     if report_path is not None:
         Path(report_path).write_text(json.dumps(report, indent=1))
     t3 = time.perf_counter()
@@ -193,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   method=args.method, tolerance=args.tolerance,
                                   linear_deflection=args.linear_deflection,
                                   angular_deflection=args.angular_deflection,
-                                  progress=bar)
+                                  progress=bar, groups=not args.no_groups)
         except (BRepError, PipeseamError, OSError) as exc:
             if bar is not None:
                 bar.close()

@@ -6,6 +6,10 @@ without OCP installed raises :class:`pipeseam.errors.MissingDependencyError`.
 
 from __future__ import annotations
 
+from ..errors import require
+
+require("OCP", "cad")  # before any module below imports OCP: a clear error naming the extra
+
 from ._area import face_area, shape_area
 from .classify import FaceRole, classify_face, classify_faces
 from .errors import BRepError

@@ -34,6 +34,13 @@ __all__ = [
     "rotation_minimizing_frames",
     "circumferential_angle",
     "pipe_rack",
+    "elbows_in_planes",
+    "torus_ring",
+    "tube_with_side_hole",
+    "hollow_elbow",
+    "reducer_run",
+    "tube_with_many_holes",
+    "GROUP_FIXTURES",
     "BENCH_FIXTURES",
 ]
 
@@ -363,6 +370,115 @@ def pipe_rack(n_pipes: int = 10) -> Fixture:
                    meta={"bend_radius": bend})
 
 
+def elbows_in_planes() -> Fixture:
+    """One sweep (r 2.5) along line - elbow - line - elbow - line - elbow - line, the three
+    elbows (R 8) turning in three different planes (7 connected pipe faces)."""
+    cq = _cq()
+    r, R = 2.5, 8.0
+    p = [np.array(x, float) for x in ((0, 0, 0), (0, 0, 15))]
+    d = [np.array((0, 0, 1.0))]
+    turns = [np.array((1.0, 0, 0)), np.array((0, 1.0, 0)), np.array((0, 0, 1.0))]
+    edges = [cq.Edge.makeLine(cq.Vector(*p[0]), cq.Vector(*p[1]))]
+    cur, dirn = p[1], d[0]
+    for new_dir in turns:
+        end = cur + R * dirn + R * new_dir
+        edges.append(cq.Edge.makeTangentArc(cq.Vector(*cur), cq.Vector(*dirn), cq.Vector(*end)))
+        nxt = end + 12.0 * new_dir
+        edges.append(cq.Edge.makeLine(cq.Vector(*end), cq.Vector(*nxt)))
+        cur, dirn = nxt, new_dir
+    path = cq.Wire.assembleEdges(edges)
+    solid = _sweep(_circle_at_start(path, r), path)
+    return Fixture("elbows_in_planes", solid.wrapped, _sample(edges, 60), r,
+                   "7 connected pipe faces (4 straight, 3 elbows in the XZ, XY and YZ planes), "
+                   "2 planar caps", expected_pipes=7, expected_planar=2, meta={"bend_radius": R})
+
+
+def torus_ring() -> Fixture:
+    """A full torus (R 12, r 3) split by two planes through its axis into four faces: a
+    closed ring of pipe faces (every loop joins two of them)."""
+    cq = _cq()
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    from OCP.TopTools import TopTools_ListOfShape
+
+    R, r = 12.0, 3.0
+    torus = cq.Solid.makeTorus(R, r)
+    tools = TopTools_ListOfShape()
+    for normal in ((1, 0, 0), (0, 1, 0)):
+        tools.Append(cq.Face.makePlane(60, 60, (0, 0, 0), normal).wrapped)
+    args = TopTools_ListOfShape()
+    args.Append(torus.Faces()[0].wrapped)  # the surface only: a shell of 4 faces, no discs
+    sp = BRepAlgoAPI_Splitter()
+    sp.SetArguments(args)
+    sp.SetTools(tools)
+    sp.Build()
+    t = np.linspace(0.0, 2 * math.pi, 241)
+    axis = np.c_[R * np.cos(t), R * np.sin(t), np.zeros_like(t)]
+    return Fixture("torus_ring", sp.Shape(), axis, r,
+                   "a torus split into 4 quarter faces: a ring of pipe faces (a 'loop' group)",
+                   expected_pipes=4, expected_planar=0, meta={"bend_radius": R})
+
+
+def tube_with_side_hole() -> Fixture:
+    """The tube of :func:`tube_with_radial_hole` with the hole drilled along +y, a quarter
+    turn away from the native seams (which run at +x: :func:`tube_with_radial_hole` is
+    drilled exactly where they run)."""
+    cq = _cq()
+    tube = cq.Workplane("XY").circle(5.0).circle(4.0).extrude(30.0)
+    drill = cq.Solid.makeCylinder(1.5, 10.0, cq.Vector(0, 0, 15.0), cq.Vector(0, 1, 0))
+    shape = tube.val().cut(drill)
+    axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 30, 20)]
+    return Fixture("tube_with_side_hole", shape.wrapped, axis, 5.0,
+                   "outer and inner cylinders with a hole each (3 loops), the hole's bore, "
+                   "2 annular end faces; the hole is away from the native seams",
+                   expected_pipes=3, expected_planar=2, meta={"inner_radius": 4.0})
+
+
+def hollow_elbow() -> Fixture:
+    """A hollow pipe (r 5 / 4) swept along line (15) - quarter arc (R 12) - line (15):
+    3 outer and 3 inner pipe faces and 2 annular end faces (paper Fig. 15)."""
+    cq = _cq()
+    edges = _line_arc_line_edges(15.0, 12.0, 15.0)
+    path = cq.Wire.assembleEdges(edges)
+    solid = _sweep(_circle_at_start(path, 5.0), path, inner=[_circle_at_start(path, 4.0)])
+    return Fixture("hollow_elbow", solid.wrapped, _sample(edges, 80), 5.0,
+                   "hollow elbow: 3 outer + 3 inner pipe faces, 2 annular caps",
+                   expected_pipes=6, expected_planar=2, meta={"inner_radius": 4.0,
+                                                              "bend_radius": 12.0})
+
+
+def reducer_run() -> Fixture:
+    """Cylinder (r 4, 15 long) - cone reducer (r 4 to 2.5, 10 long) - cylinder (r 2.5, 15),
+    fused, along z."""
+    cq = _cq()
+    c1 = cq.Solid.makeCylinder(4.0, 15.0, cq.Vector(0, 0, 0), cq.Vector(0, 0, 1))
+    cone = cq.Solid.makeCone(4.0, 2.5, 10.0, cq.Vector(0, 0, 15), cq.Vector(0, 0, 1))
+    c2 = cq.Solid.makeCylinder(2.5, 15.0, cq.Vector(0, 0, 25), cq.Vector(0, 0, 1))
+    shape = c1.fuse(cone).fuse(c2).clean()
+    axis = np.c_[np.zeros(41), np.zeros(41), np.linspace(0, 40, 41)]
+    return Fixture("reducer_run", shape.wrapped, axis, 4.0,
+                   "cylinder - cone - cylinder (3 pipe faces), 2 planar caps",
+                   expected_pipes=3, expected_planar=2)
+
+
+def tube_with_many_holes(n: int = 30) -> Fixture:
+    """A thin-walled tube (r 10, length 120) whose outer wall has ``n`` blind holes (r 0.8)
+    in a helical pattern: a pipe face with ``n`` inner loops."""
+    cq = _cq()
+    tube = cq.Workplane("XY").circle(10.0).circle(8.0).extrude(120.0).val()
+    drills = None
+    for k in range(n):
+        a, z = 2.4 * k, 8.0 + 104.0 * k / max(n - 1, 1)
+        c = cq.Vector(10.5 * math.cos(a), 10.5 * math.sin(a), z)
+        d = cq.Vector(-math.cos(a), -math.sin(a), 0)
+        cyl = cq.Solid.makeCylinder(0.8, 1.2, c, d)
+        drills = cyl if drills is None else drills.fuse(cyl)
+    shape = tube.cut(drills)
+    axis = np.c_[np.zeros(40), np.zeros(40), np.linspace(0, 120, 40)]
+    return Fixture("tube_with_many_holes", shape.wrapped, axis, 10.0,
+                   f"tube whose outer face has {n} blind holes", expected_pipes=1 + n,
+                   expected_planar=2 + n)
+
+
 def rotation_minimizing_frames(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008).
 
@@ -452,6 +568,22 @@ EXTRA_FIXTURES: dict[str, Callable[[], Fixture]] = {
 
 
 BENCH_FIXTURES: dict[str, Callable[[], Fixture]] = {"pipe_rack_50": pipe_rack}
+
+#: Models of connected pipe faces and faces with holes (issue 5); ``tube_with_radial_hole``
+#: is drilled exactly where its native seams run.
+GROUP_FIXTURES: dict[str, Callable[[], Fixture]] = {
+    f.__name__: f
+    for f in (
+        fused_bend,
+        elbows_in_planes,
+        torus_ring,
+        pipe_on_plate_fillet,
+        tube_with_radial_hole,
+        tube_with_side_hole,
+        hollow_elbow,
+        reducer_run,
+    )
+}
 
 
 def all_fixtures(extra: bool = True) -> list[Fixture]:

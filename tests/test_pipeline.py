@@ -10,7 +10,7 @@ pytest.importorskip("cadquery")
 
 import pipeseam  # noqa: E402
 from pipeseam.occ import faces_of, read_shape, write_shape  # noqa: E402
-from pipeseam.occ.pipeline import HOLES_NOTE, add_seams_to_shape  # noqa: E402
+from pipeseam.occ.pipeline import add_seams_to_shape  # noqa: E402
 from tests._brep_checks import (  # noqa: E402
     ALL,
     XFAIL,
@@ -63,8 +63,8 @@ def test_output_valid_area_and_report(name, mode):
     for f in res.report["faces"]:
         if f["evidence"].get("surface_type") == "plane":
             assert f["role"] != "pipe"
-        if f["role"] == "pipe" and not _seamable(f):
-            assert f["note"] == HOLES_NOTE and not f["seams"]
+        if f["role"] == "pipe" and not _seamable(f):  # holes: seamed, or a note says why not
+            assert f["seams"] or f["note"]
 
 
 @pytest.mark.parametrize("name,mode", CASES)
@@ -162,11 +162,11 @@ def test_unsolvable_face_is_kept_and_others_seamed(monkeypatch):
     real = pipeline._solve_face
     calls = []
 
-    def flaky(fm, role, method, next_id, seed=None):
+    def flaky(fm, role, method, next_id, seed=None, *args, **kw):
         calls.append(fm.index)
         if len(calls) == 1:
             raise SeamError("no path between the loops (test)")
-        return real(fm, role, method, next_id, seed)
+        return real(fm, role, method, next_id, seed, *args, **kw)
 
     monkeypatch.setattr(pipeline, "_solve_face", flaky)
     new, report = pipeline.add_seams_to_shape(fixture("hollow_pipe").shape)

@@ -29,7 +29,7 @@ from OCP.GProp import GProp_GProps  # noqa: E402
 
 __all__ = ["HOLES_NOTE", "PipelineResult", "Progress", "add_seams_to_shape", "run_pipeline"]
 
-#: Note given to pipe faces with inner loops (holes) until hole filling lands.
+#: Formerly the note of pipe faces with inner loops; they are seamed now (kept for imports).
 HOLES_NOTE = "faces with holes are seamed in a later version"
 
 #: ``progress(stage, done, total)``: called as the stages advance; ``stage`` is one of
@@ -37,6 +37,10 @@ HOLES_NOTE = "faces with holes are seamed in a later version"
 Progress = Callable[[str, int, int], None]
 
 MODES = ("split", "seam")
+
+#: The closing face of a ring of faces must end within this fraction of the loop's
+#: perimeter of where the ring started (the difference is then spread over its seam).
+CLOSE_LIMIT = 0.05
 METHODS = ("continuous", "edge", "edge-paper", "dijkstra")
 
 
@@ -134,13 +138,18 @@ def _solve_face(
     next_id: int,
     seed: tuple[int, np.ndarray] | None = None,
     fraction: float = 0.25,
+    target: np.ndarray | None = None,
 ) -> tuple:
     """Refine and solve one pipe face.
 
     ``seed`` is ``(end, point)``: start the seam at ``point`` on end loop ``end`` (0 or 1
     of ``role.end_loops``), where a connected face's seam ended; else the seam starts
-    ``fraction`` of the way round the first end loop.  Returns the polylines,
-    the method used, the evidence and the end loop the seam started on.
+    ``fraction`` of the way round the first end loop.  ``target``: the seam must end
+    there (the closing face of a ring, see :func:`pipeseam.occ.grouping.close_on`).
+    A face with inner loops is solved with the core's hole filling (all loops are
+    passed; the polylines are then the seam's portions, loop to loop, in order from the
+    start).  Returns the polylines, the method used, the evidence and the end loop the
+    seam started on.
     """
     from ..seam import solve_seam
 
@@ -148,9 +157,17 @@ def _solve_face(
     mesh = fm
     t0 = time.perf_counter()
     ev["refined"] = False
-    for opts in ({}, {"band": None}, {"band": None, "relax": 0}):
+    ends = role.end_loops or (0, 1)
+    if len(fm.loops) > 2:
+        from .refine_holes import refine_holed_face
+
+        refiners = [lambda: refine_holed_face(fm, ends, first_id=next_id)]
+    else:
+        refiners = [lambda o=o: refine_face_mesh(fm, first_id=next_id, **o)
+                    for o in ({}, {"band": None}, {"band": None, "relax": 0})]
+    for refine in refiners:
         try:  # a narrow band or relaxation can fail on short or concave faces: retry
-            mesh = refine_face_mesh(fm, first_id=next_id, **opts)
+            mesh = refine()
             ev["refined"] = True
             break
         except RefineError as exc:
@@ -166,7 +183,6 @@ def _solve_face(
             "min_angle_deg": round(float(ang.min()), 2) if len(ang) else 0.0,
         }
     )
-    ends = role.end_loops or (0, 1)
     V, F = mesh.vertices, mesh.faces
     if seed is not None:
         first = seed[0]
@@ -175,6 +191,15 @@ def _solve_face(
     else:
         first, start = 0, _start_vertex(mesh, ends[0], fraction)
     seam = solve_seam(V, F, method=method, start=start)
+    polys = [np.asarray(p, dtype=float) for p in seam.polylines]
+    if len(polys) > 1:
+        ev["portions"] = len(polys)
+    if target is not None:
+        from .grouping import close_on
+
+        perim = mesh.loops[ends[1 - first]].perimeter(mesh.vertices)
+        polys[-1] = close_on(fm, polys[-1], np.asarray(target, float), CLOSE_LIMIT * perim)
+        ev["closed_on"] = "the ring's seam point"
     ev.update(
         {
             "init": seam.init,
@@ -182,40 +207,102 @@ def _solve_face(
             "seam_warnings": list(seam.warnings),
         }
     )
-    return [np.asarray(p, dtype=float) for p in seam.polylines], seam.method, ev, first
+    return polys, seam.method, ev, first
 
 
-def _chain_order(fms: list[FaceMesh], roles: list[FaceRole], todo: list[int]) -> list[int]:
-    """``todo`` ordered so that each face follows a connected one where possible
-    (breadth first over shared end loops, lowest index first)."""
-    keys = {i: _end_keys(fms[i], roles[i]) for i in todo}
-    by_key: dict[frozenset, list[int]] = {}
-    for i, ks in keys.items():
-        for k in ks:
-            by_key.setdefault(k, []).append(i)
-    order, seen = [], set()
-    for root in todo:
-        if root in seen:
+def _solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress):
+    """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
+
+    Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
+    face's method, evidence, group and (on failure) note.
+    """
+    from ..groups import choose_seed, seam_order, split_groups
+    from .grouping import group_faces, loop_keys, planar_seam, seed_candidates
+
+    gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
+    by_id = {g.index: g for g in gfs}
+    groups = split_groups(gfs, others) if use_groups else []
+    in_group = {i for g in groups for i in g.faces}
+    solo = [i for i in todo if i not in in_group]
+    seams: dict[int, list[np.ndarray]] = {}
+    points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
+    existing: list[tuple[frozenset, np.ndarray]] = []  # seam points (holes too), in order
+    report: list[dict] = []
+    t_refine = t_solve = 0.0
+    done = 0
+
+    def solve(i, start_key=None, end_key=None, closing=False):
+        nonlocal t_refine, t_solve, next_id, done
+        report_progress("solve", done, len(todo))
+        fm, entry, role = fms[i], entries[i], roles[i]
+        keys = loop_keys(fm)
+        t1 = time.perf_counter()
+        try:
+            if role.role != "pipe":  # a near-planar annulus: straight across (8.4)
+                end = keys.index(end_key)
+                poly = planar_seam(fm, end, points[start_key], points.get(end_key))
+                seams[i] = [poly]
+                points.setdefault(end_key, poly[-1])
+                entry["method"] = "straight"
+                entry["evidence"]["mesh"] = {"seam": "straight to the opposite loop (8.4)"}
+                return
+            ends = role.end_loops or (0, 1)
+            ekeys = [keys[e] for e in ends]
+            seed = None
+            if start_key in points:
+                seed = (ekeys.index(start_key), points[start_key])
+            target = points.get(end_key) if closing and seed is not None else None
+            args = (fm, role, method, next_id, seed)
+            polys, used, ev, first = _solve_face(*args, target=target) if target is not None \
+                else _solve_face(*args)
+            next_id += int(ev.get("vertices", 0))
+            for p in (polys[0][0], polys[-1][-1]):
+                k = int(np.argmin([_loop_distance(fm, ends[q], p) for q in (0, 1)]))
+                points.setdefault(ekeys[k], p)
+            for poly in polys:  # portions: their ends on the holes' loops
+                for p in (poly[0], poly[-1]):
+                    d = [_loop_distance(fm, q, p) for q in range(len(keys))]
+                    existing.append((keys[int(np.argmin(d))], p))
+        except (MeshError, SeamError, RefineError, ValueError) as exc:
+            entry["note"] = f"seam not solved: {exc}"
+            t_solve += time.perf_counter() - t1
+            return
+        finally:
+            if role.role == "pipe":
+                done += 1
+        t_ref = ev.pop("_t_refine")
+        t_refine += t_ref
+        t_solve += time.perf_counter() - t1 - t_ref
+        entry["method"] = used
+        entry["evidence"]["mesh"] = ev
+        seams[i] = polys
+
+    for group in groups:
+        if not any(by_id[i].needs_seam for i in group.faces):
             continue
-        queue = [root]
-        seen.add(root)
-        while queue:
-            i = queue.pop(0)
-            order.append(i)
-            for k in keys[i]:
-                for j in by_key[k]:
-                    if j not in seen:
-                        seen.add(j)
-                        queue.append(j)
-    return order
+        cands = seed_candidates(group, by_id, fms, existing)
+        seed = cands[choose_seed(cands)]
+        points.setdefault(seed.loop, seed.point)
+        report.append({"faces": list(group.faces), "kind": group.kind,
+                       "seed": [float(x) for x in seed.point]})
+        for i in group.faces:
+            entries[i]["group"] = len(report) - 1
+        for step in seam_order(gfs, group, seed.loop):
+            if step.start not in points:  # the face before failed: a fresh start here
+                if roles[step.face].role != "pipe":
+                    entries[step.face]["note"] = "no seam point on either loop (a neighbour failed)"
+                    continue
+            solve(step.face, step.start, step.end, step.closing)
+    for i in solo:
+        entries[i]["group"] = None
+        solve(i)
+    report_progress("solve", len(todo), len(todo))
+    return seams, report, t_refine, t_solve, next_id
 
 
-def _end_keys(fm: FaceMesh, role: FaceRole) -> list[frozenset]:
-    """Model-wide identity of the face's two end loops (their nodes' global ids)."""
-    if len(fm.loops) != 2:
-        return []
-    ends = role.end_loops or (0, 1)
-    return [frozenset(fm.node_global[fm.loops[k].nodes].tolist()) for k in ends]
+def _loop_distance(fm: FaceMesh, loop: int, p: np.ndarray) -> float:
+    """Distance from ``p`` to the nodes of loop ``loop`` of ``fm``."""
+    return float(np.linalg.norm(fm.vertices[fm.loops[loop].nodes] - p, axis=1).min())
 
 
 def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance):
@@ -224,7 +311,8 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
     result if more faces are seamed and it is valid.  ``seams`` is updated in place."""
     from .writeback import write_seams
 
-    failed = [fr for fr in wr.faces if fr.index in seams and not fr.ok]
+    failed = [fr for fr in wr.faces
+              if fr.index in seams and not fr.ok and roles[fr.index].role == "pipe"]
     if not failed:
         return wr
     retry = dict(seams)
@@ -263,6 +351,7 @@ def run_pipeline(
     faces: Iterable[int] | None = None,
     progress: Progress | None = None,
     tolerance: float | None = None,
+    groups: bool = True,
 ) -> PipelineResult:
     """:func:`add_seams_to_shape` with the time spent in each stage."""
     from .writeback import write_seams
@@ -295,6 +384,7 @@ def run_pipeline(
                 "role": role.role,
                 "loops": len(fm.loops),
                 "method": None,
+                "group": None,
                 "seams": [],
                 "output_faces": [fm.index],
                 "note": "" if role.role == "pipe" else f"not a pipe: {role.note}",
@@ -308,48 +398,26 @@ def run_pipeline(
         if r.role == "pipe" and i not in todo:
             entries[i]["note"] = "pipe face not selected (faces=...)"
     next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)), default=0)
-    seams: dict[int, list[np.ndarray]] = {}
-    t_refine = t_solve = 0.0
-    seam_points: dict[frozenset, np.ndarray] = {}  # shared end loop -> where a seam meets it
-    for k, i in enumerate(_chain_order(fms, roles, todo)):
-        report_progress("solve", k, len(todo))
-        fm, entry = fms[i], entries[i]
-        if len(fm.loops) > 2:
-            entry["note"] = HOLES_NOTE
-            continue
-        keys = _end_keys(fm, roles[i])
-        seed = next(
-            ((e, seam_points[key]) for e, key in enumerate(keys) if key in seam_points), None
-        )
-        t1 = time.perf_counter()
-        try:
-            polys, used, ev, first = _solve_face(fm, roles[i], method, next_id, seed)
-            seam_points.setdefault(keys[first], polys[0][0])
-            seam_points.setdefault(keys[1 - first], polys[0][-1])
-            next_id += int(ev.get("vertices", 0))
-        except (MeshError, SeamError, RefineError, ValueError) as exc:
-            entry["note"] = f"seam not solved: {exc}"
-            t_solve += time.perf_counter() - t1
-            continue
-        t_ref = ev.pop("_t_refine")
-        t_refine += t_ref
-        t_solve += time.perf_counter() - t1 - t_ref
-        entry["method"] = used
-        entry["evidence"]["mesh"] = ev
-        seams[i] = polys
-    report_progress("solve", len(todo), len(todo))
+    seams, groups_report, t_refine, t_solve, next_id = _solve_groups(
+        fms, roles, todo, method, next_id, groups, entries, report_progress)
+    written = dict(seams) if mode == "split" else {
+        i: p for i, p in seams.items() if roles[i].role == "pipe"}
     timings["tessellation"] = t_tess + t_refine
     timings["solving"] = t_solve
 
     t2 = time.perf_counter()
     report_progress("write", 0, 1)
     out, valid, note = shape, _is_valid(shape), ""
-    if seams:
-        wr = write_seams(shape, seams, mode=mode, tolerance=tolerance)
-        wr = _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance)
+    for i in set(seams) - set(written):
+        entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
+    if written:
+        wr = write_seams(shape, written, mode=mode, tolerance=tolerance)
+        wr = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id, mode,
+                           tolerance)
+        seams.update(written)
         for fr in wr.faces:
             entry = entries[fr.index]
-            if fr.index in seams:
+            if fr.index in written:
                 if fr.ok:
                     entry["seams"] = [_polyline_list(p) for p in seams[fr.index]]
                     entry["note"] = f"seamed ({entry['method']})"
@@ -382,6 +450,7 @@ def run_pipeline(
         "mode": mode,
         "method": method,
         "note": note,
+        "groups": groups_report,
         "faces": entries,
     }
     return PipelineResult(out, report, timings)
@@ -396,6 +465,7 @@ def add_seams_to_shape(
     faces: Iterable[int] | None = None,
     progress: Progress | None = None,
     tolerance: float | None = None,
+    groups: bool = True,
 ) -> tuple[object, dict]:
     """Put an axially aligned seam on every pipe face of a shape.
 
@@ -419,14 +489,22 @@ def add_seams_to_shape(
         ``progress(stage, done, total)``, see :data:`Progress`.
     tolerance : float, optional
         Write-back tolerance (seam ends to loops); default 1e-3 of the model size.
+    groups : bool
+        Seam connected faces as groups (paper 8, default): the pipe faces and the
+        near-planar annuli between them are split into manifold groups, each seamed from
+        one seed point so that consecutive seams meet on their shared loops (a ring's
+        last seam ends where its first began); annuli get a straight seam across
+        (written in ``split`` mode only).  ``False``: each pipe face on its own.
 
     Returns
     -------
     new_shape : TopoDS_Shape
         The seamed shape; always valid when the input is.
     report : dict
-        ``{"input", "output", "valid", "mode", "method", "note", "faces": [{"index",
-        "role", "loops", "method", "seams", "output_faces", "note", "evidence"}]}``:
+        ``{"input", "output", "valid", "mode", "method", "note", "groups": [{"faces",
+        "kind", "seed"}], "faces": [{"index", "role", "loops", "method", "group", "seams",
+        "output_faces", "note", "evidence"}]}``: ``kind`` is "line" or "loop" (a ring),
+        ``seed`` the seed point, ``group`` the face's position in ``groups`` or None;
         one entry per input face, ``seams`` the written polylines (model units,
         nested lists), ``note`` why a face was not seamed.  ``input``/``output``
         are filled in by the command line tool.
@@ -437,6 +515,7 @@ def add_seams_to_shape(
         No faces, an unknown mode or method, or an object that is not a shape.
     """
     res = run_pipeline(
-        shape, mode, method, linear_deflection, angular_deflection, faces, progress, tolerance
+        shape, mode, method, linear_deflection, angular_deflection, faces, progress, tolerance,
+        groups,
     )
     return res.shape, res.report

@@ -210,6 +210,12 @@ def test_gui_commands_offscreen(tmp_path):
                         o.ViewObject.Proxy.__class__.__name__] for o in made]
         OUT["src_visible"] = objs[0].ViewObject.Visibility
         OUT["dialog_closed"] = not Gui.Control.activeDialog()
+        # double-click editing: the panel edits the feature's options and recomputes
+        Gui.ActiveDocument.setEdit(made[0].Name)
+        gui.LAST_PANEL.method.setCurrentIndex(gui.METHODS.index("edge"))
+        gui.LAST_PANEL.accept()
+        OUT["edited"] = [made[0].Method, sorted({e["method"] for e in json.loads(
+            made[0].ReportData)["faces"] if e["seams"] and e["role"] == "pipe"})]
         Gui.Selection.clearSelection()
         Gui.Selection.addSelection(objs[1], ["Face1", "Face4"])
         OUT["axis_active"] = axis.IsActive()
@@ -229,6 +235,8 @@ def test_gui_commands_offscreen(tmp_path):
     assert out["panel"] and out["dialog_closed"]
     assert out["made"] == [["PipeSeams", "seam", 3, 5, "ViewProviderPipeSeams"]]
     assert out["src_visible"] is False
+    assert out["edited"][0] == "edge" and out["edited"][1] and set(out["edited"][1]) <= {
+        "edge", "dijkstra"}
     assert out["axis_active"] and out["overlay"] == 1 and out["cleared"] == 0
     assert out["objects_after_overlay"] == 5  # the overlay is not a document object
     assert "no face of Box could be seamed" in proc.stdout + proc.stderr

@@ -145,6 +145,23 @@ def _unwrap(uv: np.ndarray, periods: np.ndarray) -> np.ndarray:
     return out
 
 
+def _periods(gmsh, s: int) -> np.ndarray:
+    """The surface's periods in u and v (0 where it is not closed in that direction)."""
+    (u0, v0), (u1, v1) = gmsh.model.getParametrizationBounds(2, s)
+    out = np.zeros(2)
+    w = np.linspace(0.1, 0.9, 3)
+    for k, (a0, a1, b0, b1) in enumerate(((u0, u1, v0, v1), (v0, v1, u0, u1))):
+        b = b0 + w * (b1 - b0)
+        lo = np.c_[np.full(3, a0), b] if k == 0 else np.c_[b, np.full(3, a0)]
+        hi = np.c_[np.full(3, a1), b] if k == 0 else np.c_[b, np.full(3, a1)]
+        P = np.asarray(gmsh.model.getValue(2, s, lo.ravel().tolist())).reshape(-1, 3)
+        Q = np.asarray(gmsh.model.getValue(2, s, hi.ravel().tolist())).reshape(-1, 3)
+        size = float(np.ptp(np.vstack([P, Q]), axis=0).max()) or 1.0
+        if np.linalg.norm(P - Q, axis=1).max() < 1e-7 * size:
+            out[k] = a1 - a0
+    return out
+
+
 def _bfs(adj: dict[int, set[int]], sources: list[int]) -> dict[int, int]:
     dist = {s: 0 for s in sources}
     q = deque(sources)
@@ -226,8 +243,7 @@ def _patch_rows(gmsh, ps, sides: dict[int, list[int] | None], axial: set[int]):
         return None
     di, dj = _bfs(adj, left), _bfs(adj, bottom)
     fb, ft = _fractions(gmsh, bottom), _fractions(gmsh, top)
-    (u0, v0), (u1, v1) = gmsh.model.getParametrizationBounds(2, s)
-    periods = np.array([u1 - u0, v1 - v0])
+    periods = _periods(gmsh, s)
     rows: dict[int, list[tuple[int, int]]] = {}
     for node, j in dj.items():
         if 0 < j < na:
@@ -241,12 +257,12 @@ def _patch_rows(gmsh, ps, sides: dict[int, list[int] | None], axial: set[int]):
             return None
         uv = _unwrap(_surface_uv(gmsh, s, tags), periods)
         eta = j / na
-        out.append((tags, uv, (1.0 - eta) * fb + eta * ft))
+        out.append((tags, uv, (1.0 - eta) * fb + eta * ft, periods))
     return out
 
 
 def _respace_row(gmsh, s: int, tags: list[int], uv_old: np.ndarray, xi: np.ndarray,
-                 m: int = 8) -> None:
+                 periods: np.ndarray, m: int = 8) -> None:
     """Place the interior nodes of one row at arc-length fractions ``xi`` along it.
 
     The row's path is its old polyline in the parameter plane, moved by the (blended)
@@ -254,10 +270,9 @@ def _respace_row(gmsh, s: int, tags: list[int], uv_old: np.ndarray, xi: np.ndarr
     """
     ends = _surface_uv(gmsh, s, [tags[0], tags[-1]])
     d0, d1 = ends[0] - uv_old[0], ends[1] - uv_old[-1]
-    (u0, v0), (u1, v1) = gmsh.model.getParametrizationBounds(2, s)
-    periods = np.array([u1 - u0, v1 - v0])
-    d0 -= np.round(d0 / periods) * periods
-    d1 -= np.round(d1 / periods) * periods
+    per = np.where(periods > 0, periods, np.inf)
+    d0 -= np.where(periods > 0, np.round(d0 / per) * periods, 0.0)
+    d1 -= np.where(periods > 0, np.round(d1 / per) * periods, 0.0)
     f = np.linspace(0.0, 1.0, len(tags))[:, None]
     uv = uv_old + (1.0 - f) * d0 + f * d1
     a = np.repeat(uv[:-1], m, axis=0)
@@ -320,7 +335,7 @@ def relocate_patches(gmsh, patches: list, face_of_surface: dict[int, int], cuts:
             _respace_curve(gmsh, c, sides[c], 2.0 * size)
             n_curves += 1
     for s, rs in rows.items():
-        for tags, uv, xi in rs or []:
-            _respace_row(gmsh, s, tags, uv, xi)
+        for tags, uv, xi, periods in rs or []:
+            _respace_row(gmsh, s, tags, uv, xi, periods)
     return {"cut_pairs": n_pairs, "seam_curves": n_curves,
             "patches": sum(r is not None for r in rows.values())}

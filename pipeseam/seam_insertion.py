@@ -54,17 +54,10 @@ def sliver_snaps(topo: MeshTopology, nodes: np.ndarray, t: np.ndarray, min_angle
         corners = topo.F[np.maximum(f, 0)]
         opp = np.where(ok, corners.sum(1) - a - b, a)  # the third corner of the triangle
         for q in (a, b):
-            tri = np.stack([p, topo.V[q], topo.V[opp]], axis=1)
-            ang = np.full(len(nodes), np.pi)
-            for k in range(3):
-                u = tri[:, (k + 1) % 3] - tri[:, k]
-                v = tri[:, (k + 2) % 3] - tri[:, k]
-                c = (u * v).sum(1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
-                ang = np.minimum(ang, np.arccos(np.clip(c, -1, 1)))
+            ang = _min_angle(np.stack([p, topo.V[q], topo.V[opp]], axis=1))
             worst = np.where(ok, np.minimum(worst, ang), worst)
     bad = on_edge & (worst < np.radians(min_angle))
     return bad & (t < 0.5), bad & (t >= 0.5)
-
 
 
 def insert_polyline(

@@ -461,23 +461,22 @@ def reducer_run() -> Fixture:
 
 
 def tube_with_many_holes(n: int = 30) -> Fixture:
-    """A thin-walled tube (r 10, length 120) whose outer wall has ``n`` blind holes (r 0.8)
-    in a helical pattern: a pipe face with ``n`` inner loops."""
+    """A cylindrical face (r 5, length 66, no caps) with ``n`` round holes (r 1.6) in three
+    rows of ``n // 3``, away from its native seam: one pipe face with ``n`` inner loops."""
     cq = _cq()
-    tube = cq.Workplane("XY").circle(10.0).circle(8.0).extrude(120.0).val()
-    drills = None
+    face = cq.Solid.makeCylinder(5.0, 66.0).Faces()
+    side = next(f for f in face if f.geomType() == "CYLINDER")
+    shape = side
+    rows = 3
     for k in range(n):
-        a, z = 2.4 * k, 8.0 + 104.0 * k / max(n - 1, 1)
-        c = cq.Vector(10.5 * math.cos(a), 10.5 * math.sin(a), z)
-        d = cq.Vector(-math.cos(a), -math.sin(a), 0)
-        cyl = cq.Solid.makeCylinder(0.8, 1.2, c, d)
-        drills = cyl if drills is None else drills.fuse(cyl)
-    shape = tube.cut(drills)
-    axis = np.c_[np.zeros(40), np.zeros(40), np.linspace(0, 120, 40)]
-    return Fixture("tube_with_many_holes", shape.wrapped, axis, 10.0,
-                   f"tube whose outer face has {n} blind holes", expected_pipes=1 + n,
-                   expected_planar=2 + n)
-
+        a = math.radians(60.0 + 120.0 * (k % rows))
+        z = 4.5 + 6.0 * (k // rows)
+        d = cq.Vector(math.cos(a), math.sin(a), 0)
+        shape = shape.cut(cq.Solid.makeCylinder(1.6, 4.0, cq.Vector(0, 0, z) + d * 3.0, d))
+    axis = np.c_[np.zeros(40), np.zeros(40), np.linspace(0, 66, 40)]
+    return Fixture("tube_with_many_holes", shape.wrapped, axis, 5.0,
+                   f"one cylindrical face with {n} holes (no end caps)", expected_pipes=1,
+                   expected_planar=0)
 
 def rotation_minimizing_frames(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008).

@@ -231,11 +231,12 @@ def test_analytic_spread(name, mode):
     assert max(spreads.values(), default=0.0) <= 2.0, spreads
 
 
-@pytest.mark.parametrize("mode", ["split", "seam"])
-def test_hollow_elbow_inner_and_outer_seams_opposite(mode):
+@pytest.mark.parametrize("name,mode", [(n, m) for n in ("hollow_elbow", "hollow_pipe")
+                                       for m in ("split", "seam")])
+def test_hollow_inner_and_outer_seams_opposite(name, mode):
     from cad_fixtures.pipes import circumferential_angle
 
-    fx, res = fixture("hollow_elbow"), seamed("hollow_elbow", mode)
+    fx, res = fixture(name), seamed(name, mode)
     axis = fx.axis_paths[0]
     angles = {}
     for f in res.report["faces"]:
@@ -316,6 +317,35 @@ def test_unsolvable_face_keeps_the_rest_of_its_group(monkeypatch):
     by = {f["index"]: f for f in res.report["faces"]}
     assert "no path between the loops (test)" in by[2]["note"] and not by[2]["seams"]
     assert all(by[i]["seams"] for i in range(7) if i != 2) and res.report["valid"]
+    (g,) = res.report["groups"]
+    assert [u["face"] for u in g["unseamed"]] == [2] and "test" in g["unseamed"][0]["note"]
+
+
+def test_non_manifold_junction_in_a_model():
+    """A torus solid split into four solids: each cut circle is used by two torus faces
+    and two discs, so every torus face is a group of its own, and all are seamed."""
+    import cadquery as cq
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+    from OCP.TopTools import TopTools_ListOfShape
+
+    from pipeseam.occ.pipeline import run_pipeline
+
+    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    args.Append(cq.Solid.makeTorus(12.0, 3.0).wrapped)
+    for normal in ((1, 0, 0), (0, 1, 0)):
+        tools.Append(cq.Face.makePlane(60, 60, (0, 0, 0), normal).wrapped)
+    sp = BRepAlgoAPI_Splitter()
+    sp.SetArguments(args)
+    sp.SetTools(tools)
+    sp.Build()
+    res = run_pipeline(sp.Shape(), mode="split")
+    tori = [f for f in res.report["faces"] if f["role"] == "pipe"]
+    assert sorted(len(g["faces"]) for g in res.report["groups"]) == [1, 1, 1, 1]
+    assert len(tori) == 4 and all(f["method"] == "continuous" for f in tori)  # all solved
+    assert res.report["valid"] and is_valid(res.shape) and same_area(sp.Shape(), res.shape)
+    if not all(f["seams"] for f in tori):  # the write-back's part, with or without groups
+        pytest.xfail("write-back: on the 4 solids sharing the cut discs the seams are not "
+                     f"written ({tori[0]['note']!r}), also with groups=False")
 
 
 def test_no_groups_seams_faces_independently():

@@ -24,7 +24,7 @@ from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
 from OCP.gp import gp_Pnt  # noqa: E402
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface  # noqa: E402
 
-__all__ = ["close_on", "group_faces", "loop_keys", "planar_seam", "seed_candidates"]
+__all__ = ["close_on", "group_faces", "loop_keys", "planar_seam", "seed_candidates", "snap_ends"]
 
 
 def loop_keys(fm: FaceMesh) -> list[frozenset]:
@@ -87,18 +87,64 @@ def seed_candidates(
     return out
 
 
+def _nearest_on_edges(fm: FaceMesh, start: np.ndarray, away: float) -> np.ndarray | None:
+    """The point of the face's boundary edges (their true curves; native seam edges left
+    out) nearest to ``start`` among the edges farther than ``away`` from it."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    v = BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, start))).Vertex()
+    best, where = np.inf, None
+    ex = TopExp_Explorer(fm.face, TopAbs_EDGE)
+    while ex.More():
+        edge = TopoDS.Edge_s(ex.Current())
+        ex.Next()
+        if BRep_Tool.IsClosed_s(edge, fm.face) or BRep_Tool.Degenerated_s(edge):
+            continue
+        dist = BRepExtrema_DistShapeShape(v, edge)
+        if not dist.IsDone() or dist.NbSolution() == 0:
+            continue
+        d = dist.Value()
+        if away < d < best:
+            q = dist.PointOnShape2(1)
+            best, where = d, np.array([q.X(), q.Y(), q.Z()])
+    return where
+
+
+def snap_ends(fm: FaceMesh, polys: list[np.ndarray], limit: float) -> list[np.ndarray]:
+    """The polylines with each end moved onto the nearest boundary edge of the face (the
+    true curve, not the chord of its mesh polygon) when that is within ``limit``."""
+    out = []
+    for poly in polys:
+        poly = np.array(poly, dtype=float)
+        for k in (0, -1):
+            q = _nearest_on_edges(fm, poly[k], -1.0)
+            if q is not None and np.linalg.norm(q - poly[k]) <= limit:
+                poly[k] = q
+        out.append(poly)
+    return out
+
+
 def planar_seam(fm: FaceMesh, end_loop: int, start: np.ndarray, target: np.ndarray | None,
                 n: int = 8) -> np.ndarray:
     """Seam of a near-planar annulus (8.4): straight from ``start`` to ``target`` (the
-    opposite loop's seam point), else to the nearest point of loop ``end_loop``."""
+    opposite loop's seam point), else to the nearest point of loop ``end_loop`` (on its
+    B-rep edges, so radially across a ring of concentric circles exactly)."""
+    start = np.asarray(start, float)
     if target is None:
         p = fm.vertices[fm.loops[end_loop].nodes]
         a, d = p, np.roll(p, -1, axis=0) - p
         t = np.clip(np.einsum("ij,ij->i", start - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
         q = a + t[:, None] * d
         target = q[int(np.argmin(np.linalg.norm(q - start, axis=1)))]
+        exact = _nearest_on_edges(fm, start, 0.5 * float(np.linalg.norm(target - start)))
+        if exact is not None and np.linalg.norm(exact - target) < 0.5 * np.linalg.norm(d, axis=1).max():
+            target = exact
     s = np.linspace(0.0, 1.0, n)[:, None]
-    return (1.0 - s) * np.asarray(start, float) + s * np.asarray(target, float)
+    return (1.0 - s) * start + s * np.asarray(target, float)
 
 
 def close_on(fm: FaceMesh, poly: np.ndarray, target: np.ndarray, limit: float) -> np.ndarray:

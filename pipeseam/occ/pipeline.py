@@ -198,8 +198,9 @@ def _solve_face(
         from .grouping import close_on
 
         perim = mesh.loops[ends[1 - first]].perimeter(mesh.vertices)
+        gap = float(np.linalg.norm(polys[-1][-1] - np.asarray(target, float)))
         polys[-1] = close_on(fm, polys[-1], np.asarray(target, float), CLOSE_LIMIT * perim)
-        ev["closed_on"] = "the ring's seam point"
+        ev["closed_on_ring_start"] = {"gap": gap, "gap_fraction_of_loop": gap / perim}
     ev.update(
         {
             "init": seam.init,
@@ -217,7 +218,7 @@ def _solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report
     face's method, evidence, group and (on failure) note.
     """
     from ..groups import choose_seed, seam_order, split_groups
-    from .grouping import group_faces, loop_keys, planar_seam, seed_candidates
+    from .grouping import group_faces, loop_keys, planar_seam, seed_candidates, snap_ends
 
     gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
     by_id = {g.index: g for g in gfs}
@@ -256,6 +257,9 @@ def _solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report
             polys, used, ev, first = _solve_face(*args, target=target) if target is not None \
                 else _solve_face(*args)
             next_id += int(ev.get("vertices", 0))
+            polys = snap_ends(fm, polys, 0.05 * _loop_spacing(fm))
+            if target is not None:  # exactly where the ring began
+                polys[-1][-1] = target
             for p in (polys[0][0], polys[-1][-1]):
                 k = int(np.argmin([_loop_distance(fm, ends[q], p) for q in (0, 1)]))
                 points.setdefault(ekeys[k], p)
@@ -298,6 +302,12 @@ def _solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report
         solve(i)
     report_progress("solve", len(todo), len(todo))
     return seams, report, t_refine, t_solve, next_id
+
+
+def _loop_spacing(fm: FaceMesh) -> float:
+    """Mean edge length of the face's loops."""
+    p = [fm.vertices[lp.nodes] for lp in fm.loops]
+    return float(np.mean(np.concatenate([np.linalg.norm(np.roll(q, -1, 0) - q, axis=1) for q in p])))
 
 
 def _loop_distance(fm: FaceMesh, loop: int, p: np.ndarray) -> float:
@@ -436,6 +446,9 @@ def run_pipeline(
                 if entry["seams"]:
                     entry["seams"] = []
                     entry["note"] = "kept unchanged: the combined result was rejected"
+    for g in groups_report:  # name the group's faces left without a seam, and why
+        g["unseamed"] = [{"face": i, "note": entries[i]["note"]} for i in g["faces"]
+                         if roles[i].role == "pipe" and not entries[i]["seams"]]
     n_pipes = sum(r.role == "pipe" for r in roles)
     if n_pipes == 0:
         note = "no pipe faces: the output equals the input"
@@ -504,7 +517,8 @@ def add_seams_to_shape(
         ``{"input", "output", "valid", "mode", "method", "note", "groups": [{"faces",
         "kind", "seed"}], "faces": [{"index", "role", "loops", "method", "group", "seams",
         "output_faces", "note", "evidence"}]}``: ``kind`` is "line" or "loop" (a ring),
-        ``seed`` the seed point, ``group`` the face's position in ``groups`` or None;
+        ``seed`` the seed point, ``unseamed`` the group's pipe faces left without a seam
+        with their notes, ``group`` the face's position in ``groups`` or None;
         one entry per input face, ``seams`` the written polylines (model units,
         nested lists), ``note`` why a face was not seamed.  ``input``/``output``
         are filled in by the command line tool.

@@ -360,3 +360,30 @@ def test_many_holes_complete():
     assert res.report["valid"] and same_area(fx.shape, res.shape)
     big = [f for f in res.report["faces"] if f["role"] == "pipe" and f["loops"] >= 30]
     assert big and (big[0]["seams"] or big[0]["note"])
+
+
+def test_close_on_bends_a_ring_seam_onto_its_start():
+    """The closing face of a ring: a seam 3 degrees off the target is bent onto it, stays
+    on the surface, moves its start not at all and its middle by about half the gap."""
+    from pipeseam.occ.grouping import close_on
+    from pipeseam.occ.tessellate import tessellate
+
+    fm = next(f for f in tessellate(fixture("torus_ring").shape, None, 0.26) if f.index == 0)
+    c = fm.vertices.mean(axis=0)
+    R, r = 12.0, 3.0
+    u0 = np.arctan2(c[1], c[0])
+    u = np.linspace(u0 - np.pi / 4 + 1e-9, u0 + np.pi / 4 - 1e-9, 40)
+    v = np.radians(50.0)
+    poly = np.c_[(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
+                 np.full_like(u, r * np.sin(v))]
+    vt = np.radians(53.0)
+    target = np.array([(R + r * np.cos(vt)) * np.cos(u[-1]), (R + r * np.cos(vt)) * np.sin(u[-1]),
+                       r * np.sin(vt)])
+    out = close_on(fm, poly, target, 1.0)
+    assert np.allclose(out[0], poly[0]) and np.allclose(out[-1], target)
+    rho = np.hypot(np.linalg.norm(out[:, :2], axis=1) - R, out[:, 2])
+    assert np.abs(rho - r).max() < 1e-9  # on the torus
+    mid = np.degrees(np.arctan2(out[20, 2], np.linalg.norm(out[20, :2]) - R))
+    assert abs(mid - 51.5) < 0.2
+    with pytest.raises(ValueError):
+        close_on(fm, poly, target, 0.01)

@@ -3,17 +3,19 @@
 :mod:`pipeseam.groups` works on plain data; this module builds that data from the face
 meshes (loop keys: the loops' shared node ids), lists the seed candidates of a group,
 seams near-planar annuli straight across (8.4) and makes the closing face of a ring end
-exactly where the ring started (:func:`close_on`).
+exactly where the ring started (:func:`close_on`); :func:`solve_groups` runs the groups
+through the pipeline's per-face solver.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Hashable
 
 import numpy as np
 
 from ..errors import require
-from ..groups import Group, GroupFace, SeedCandidate
+from ..groups import Group, GroupFace, SeedCandidate, choose_seed, seam_order, split_groups
 from .classify import FaceRole
 from .tessellate import FaceMesh
 
@@ -24,7 +26,15 @@ from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
 from OCP.gp import gp_Pnt  # noqa: E402
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface  # noqa: E402
 
-__all__ = ["close_on", "group_faces", "loop_keys", "planar_seam", "seed_candidates", "snap_ends"]
+__all__ = [
+    "close_on",
+    "group_faces",
+    "loop_keys",
+    "planar_seam",
+    "seed_candidates",
+    "snap_ends",
+    "solve_groups",
+]
 
 
 def loop_keys(fm: FaceMesh) -> list[frozenset]:
@@ -184,3 +194,110 @@ def close_on(fm: FaceMesh, poly: np.ndarray, target: np.ndarray, limit: float) -
     out = np.array(out)
     out[0], out[-1] = poly[0], target
     return out
+
+
+def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress):
+    """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
+
+    Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
+    the module at call time), seeded where its neighbour's seam ended; near-planar
+    annuli by :func:`planar_seam`. Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
+    face's method, evidence, group and (on failure) note.
+    """
+    from ..errors import MeshError, SeamError
+    from . import pipeline
+    from .refine import RefineError
+
+    gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
+    by_id = {g.index: g for g in gfs}
+    groups = split_groups(gfs, others) if use_groups else []
+    in_group = {i for g in groups for i in g.faces}
+    solo = [i for i in todo if i not in in_group]
+    seams: dict[int, list[np.ndarray]] = {}
+    points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
+    existing: list[tuple[frozenset, np.ndarray]] = []  # seam points (holes too), in order
+    report: list[dict] = []
+    t_refine = t_solve = 0.0
+    done = 0
+
+    def solve(i, start_key=None, end_key=None, closing=False):
+        nonlocal t_refine, t_solve, next_id, done
+        report_progress("solve", done, len(todo))
+        fm, entry, role = fms[i], entries[i], roles[i]
+        keys = loop_keys(fm)
+        t1 = time.perf_counter()
+        try:
+            if role.role != "pipe":  # a near-planar annulus: straight across (8.4)
+                end = keys.index(end_key)
+                poly = planar_seam(fm, end, points[start_key], points.get(end_key))
+                seams[i] = [poly]
+                points.setdefault(end_key, poly[-1])
+                entry["method"] = "straight"
+                entry["evidence"]["mesh"] = {"seam": "straight to the opposite loop (8.4)"}
+                return
+            ends = role.end_loops or (0, 1)
+            ekeys = [keys[e] for e in ends]
+            seed = None
+            if start_key in points:
+                seed = (ekeys.index(start_key), points[start_key])
+            target = points.get(end_key) if closing and seed is not None else None
+            args = (fm, role, method, next_id, seed)
+            polys, used, ev, first = pipeline._solve_face(*args, target=target) if target is not None \
+                else pipeline._solve_face(*args)
+            next_id += int(ev.get("vertices", 0))
+            polys = snap_ends(fm, polys, 0.05 * _loop_spacing(fm))
+            if target is not None:  # exactly where the ring began
+                polys[-1][-1] = target
+            for p in (polys[0][0], polys[-1][-1]):
+                k = int(np.argmin([_loop_distance(fm, ends[q], p) for q in (0, 1)]))
+                points.setdefault(ekeys[k], p)
+            for poly in polys:  # portions: their ends on the holes' loops
+                for p in (poly[0], poly[-1]):
+                    d = [_loop_distance(fm, q, p) for q in range(len(keys))]
+                    existing.append((keys[int(np.argmin(d))], p))
+        except (MeshError, SeamError, RefineError, ValueError) as exc:
+            entry["note"] = f"seam not solved: {exc}"
+            t_solve += time.perf_counter() - t1
+            return
+        finally:
+            if role.role == "pipe":
+                done += 1
+        t_ref = ev.pop("_t_refine")
+        t_refine += t_ref
+        t_solve += time.perf_counter() - t1 - t_ref
+        entry["method"] = used
+        entry["evidence"]["mesh"] = ev
+        seams[i] = polys
+
+    for group in groups:
+        if not any(by_id[i].needs_seam for i in group.faces):
+            continue
+        cands = seed_candidates(group, by_id, fms, existing)
+        seed = cands[choose_seed(cands)]
+        points.setdefault(seed.loop, seed.point)
+        report.append({"faces": list(group.faces), "kind": group.kind,
+                       "seed": [float(x) for x in seed.point]})
+        for i in group.faces:
+            entries[i]["group"] = len(report) - 1
+        for step in seam_order(gfs, group, seed.loop):
+            if step.start not in points:  # the face before failed: a fresh start here
+                if roles[step.face].role != "pipe":
+                    entries[step.face]["note"] = "no seam point on either loop (a neighbour failed)"
+                    continue
+            solve(step.face, step.start, step.end, step.closing)
+    for i in solo:
+        entries[i]["group"] = None
+        solve(i)
+    report_progress("solve", len(todo), len(todo))
+    return seams, report, t_refine, t_solve, next_id
+
+
+def _loop_spacing(fm: FaceMesh) -> float:
+    """Mean edge length of the face's loops."""
+    p = [fm.vertices[lp.nodes] for lp in fm.loops]
+    return float(np.mean(np.concatenate([np.linalg.norm(np.roll(q, -1, 0) - q, axis=1) for q in p])))
+
+
+def _loop_distance(fm: FaceMesh, loop: int, p: np.ndarray) -> float:
+    """Distance from ``p`` to the nodes of loop ``loop`` of ``fm``."""
+    return float(np.linalg.norm(fm.vertices[fm.loops[loop].nodes] - p, axis=1).min())

@@ -211,110 +211,6 @@ def _solve_face(
     return polys, seam.method, ev, first
 
 
-def _solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress):
-    """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
-
-    Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
-    face's method, evidence, group and (on failure) note.
-    """
-    from ..groups import choose_seed, seam_order, split_groups
-    from .grouping import group_faces, loop_keys, planar_seam, seed_candidates, snap_ends
-
-    gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
-    by_id = {g.index: g for g in gfs}
-    groups = split_groups(gfs, others) if use_groups else []
-    in_group = {i for g in groups for i in g.faces}
-    solo = [i for i in todo if i not in in_group]
-    seams: dict[int, list[np.ndarray]] = {}
-    points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
-    existing: list[tuple[frozenset, np.ndarray]] = []  # seam points (holes too), in order
-    report: list[dict] = []
-    t_refine = t_solve = 0.0
-    done = 0
-
-    def solve(i, start_key=None, end_key=None, closing=False):
-        nonlocal t_refine, t_solve, next_id, done
-        report_progress("solve", done, len(todo))
-        fm, entry, role = fms[i], entries[i], roles[i]
-        keys = loop_keys(fm)
-        t1 = time.perf_counter()
-        try:
-            if role.role != "pipe":  # a near-planar annulus: straight across (8.4)
-                end = keys.index(end_key)
-                poly = planar_seam(fm, end, points[start_key], points.get(end_key))
-                seams[i] = [poly]
-                points.setdefault(end_key, poly[-1])
-                entry["method"] = "straight"
-                entry["evidence"]["mesh"] = {"seam": "straight to the opposite loop (8.4)"}
-                return
-            ends = role.end_loops or (0, 1)
-            ekeys = [keys[e] for e in ends]
-            seed = None
-            if start_key in points:
-                seed = (ekeys.index(start_key), points[start_key])
-            target = points.get(end_key) if closing and seed is not None else None
-            args = (fm, role, method, next_id, seed)
-            polys, used, ev, first = _solve_face(*args, target=target) if target is not None \
-                else _solve_face(*args)
-            next_id += int(ev.get("vertices", 0))
-            polys = snap_ends(fm, polys, 0.05 * _loop_spacing(fm))
-            if target is not None:  # exactly where the ring began
-                polys[-1][-1] = target
-            for p in (polys[0][0], polys[-1][-1]):
-                k = int(np.argmin([_loop_distance(fm, ends[q], p) for q in (0, 1)]))
-                points.setdefault(ekeys[k], p)
-            for poly in polys:  # portions: their ends on the holes' loops
-                for p in (poly[0], poly[-1]):
-                    d = [_loop_distance(fm, q, p) for q in range(len(keys))]
-                    existing.append((keys[int(np.argmin(d))], p))
-        except (MeshError, SeamError, RefineError, ValueError) as exc:
-            entry["note"] = f"seam not solved: {exc}"
-            t_solve += time.perf_counter() - t1
-            return
-        finally:
-            if role.role == "pipe":
-                done += 1
-        t_ref = ev.pop("_t_refine")
-        t_refine += t_ref
-        t_solve += time.perf_counter() - t1 - t_ref
-        entry["method"] = used
-        entry["evidence"]["mesh"] = ev
-        seams[i] = polys
-
-    for group in groups:
-        if not any(by_id[i].needs_seam for i in group.faces):
-            continue
-        cands = seed_candidates(group, by_id, fms, existing)
-        seed = cands[choose_seed(cands)]
-        points.setdefault(seed.loop, seed.point)
-        report.append({"faces": list(group.faces), "kind": group.kind,
-                       "seed": [float(x) for x in seed.point]})
-        for i in group.faces:
-            entries[i]["group"] = len(report) - 1
-        for step in seam_order(gfs, group, seed.loop):
-            if step.start not in points:  # the face before failed: a fresh start here
-                if roles[step.face].role != "pipe":
-                    entries[step.face]["note"] = "no seam point on either loop (a neighbour failed)"
-                    continue
-            solve(step.face, step.start, step.end, step.closing)
-    for i in solo:
-        entries[i]["group"] = None
-        solve(i)
-    report_progress("solve", len(todo), len(todo))
-    return seams, report, t_refine, t_solve, next_id
-
-
-def _loop_spacing(fm: FaceMesh) -> float:
-    """Mean edge length of the face's loops."""
-    p = [fm.vertices[lp.nodes] for lp in fm.loops]
-    return float(np.mean(np.concatenate([np.linalg.norm(np.roll(q, -1, 0) - q, axis=1) for q in p])))
-
-
-def _loop_distance(fm: FaceMesh, loop: int, p: np.ndarray) -> float:
-    """Distance from ``p`` to the nodes of loop ``loop`` of ``fm``."""
-    return float(np.linalg.norm(fm.vertices[fm.loops[loop].nodes] - p, axis=1).min())
-
-
 def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance):
     """Faces whose write-back failed: solve them again from another start (3/8 of a turn
     further round the loop, not chained to a neighbour) and write again; keep the new
@@ -408,7 +304,9 @@ def run_pipeline(
         if r.role == "pipe" and i not in todo:
             entries[i]["note"] = "pipe face not selected (faces=...)"
     next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)), default=0)
-    seams, groups_report, t_refine, t_solve, next_id = _solve_groups(
+    from .grouping import solve_groups
+
+    seams, groups_report, t_refine, t_solve, next_id = solve_groups(
         fms, roles, todo, method, next_id, groups, entries, report_progress)
     written = dict(seams) if mode == "split" else {
         i: p for i, p in seams.items() if roles[i].role == "pipe"}

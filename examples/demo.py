@@ -7,7 +7,8 @@ Run from the repository root::
 It builds the ``cad_fixtures`` demo assembly (a flange plate with a bent pipe
 fused on it and a separate hollow elbow pipe), writes ``out/demo_input.step``,
 runs the same code path as ``pipeseam seam`` to write ``out/demo_seamed.step``
-and ``out/demo_report.json``, and prints a short summary.
+and ``out/demo_report.json``, draws ``out/demo_seams.png`` (pipe faces coloured, seams
+thick), and prints a short summary.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # cad_fixtures liv
 
 from cad_fixtures import demo_assembly  # noqa: E402
 from pipeseam.cli import seam_file  # noqa: E402
-from pipeseam.occ import write_shape  # noqa: E402
+from pipeseam.occ import read_shape, write_shape  # noqa: E402
+from pipeseam.render import render_seams  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     src = write_shape(demo_assembly().shape, out / "demo_input.step")
     report, timings = seam_file(src, out / "demo_seamed.step", out / "demo_report.json",
                                 mode=args.mode)
+    picture = render_seams(read_shape(src), report, out / "demo_seams.png")
     total = time.perf_counter() - t0
 
     faces = report["faces"]
@@ -48,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         ("time (s)", f"{total:.1f}"),
     ]
     width = max(len(k) for k, _ in rows)
-    print(f"pipeseam demo -> {out / 'demo_seamed.step'}")
+    print(f"pipeseam demo -> {out / 'demo_seamed.step'}, {picture}")
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")
     if report["note"]:

@@ -58,7 +58,7 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def principal_curvature(
-    V, F, topo: MeshTopology | None = None, *, passes: int = 2, chunk: int = 4096
+    V, F, topo: MeshTopology | None = None, *, passes: int = 2, chunk: int = 2048
 ) -> Curvature:
     """Principal curvatures and directions by the 1-ring quadratic fit with normals.
 

@@ -145,8 +145,9 @@ def _median_aspect(topo: MeshTopology) -> float:
 
 def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: float, weight, use_trace=True):
     """The seam curve: a face-by-face trace guides a band solve of the streamline function."""
+    fdir = face_directions(topo, axis)
     try:
-        sl = trace_streamline(topo, face_directions(topo, axis), start, loops[1])
+        sl = trace_streamline(topo, fdir, start, loops[1])
         guide = np.unique(topo.F[sl.faces])
         sl = sl.snapped(topo)
     except SeamError:
@@ -158,7 +159,7 @@ def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: f
     seg = np.diff(curve.points, axis=0)
     length = np.linalg.norm(seg, axis=1)
     keep = length > 0
-    fd = face_directions(topo, axis)[curve.faces[keep]]
+    fd = fdir[curve.faces[keep]]
     cos2 = ((seg[keep] * fd).sum(1) / length[keep]) ** 2
     mis = float(np.sum((1 - cos2) * length[keep]) / max(length[keep].sum(), 1e-300))
     if mis > 0.25:

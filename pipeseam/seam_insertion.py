@@ -102,6 +102,7 @@ def insert_polyline(
     remove = np.zeros(len(F), bool)
     remove[cf] = True
     tris: list[list[int]] = []
+    quads: list[list[int]] = []  # (p, Y, Z, q): cut later by the diagonal with the larger min angle
     fe = topo.face_edges
     for f, a, b in zip(cf, path[:-1][cutting], path[1:][cutting], strict=True):
         corners = F[f]
@@ -115,11 +116,7 @@ def insert_polyline(
             p, q = split[x], split[z]  # p on side x (x->y), q on side z (z->x)
             X, Y, Z = corners[x], corners[y], corners[z]
             tris.append([X, p, q])
-            opt1 = [[p, Y, Z], [p, Z, q]]
-            opt2 = [[p, Y, q], [q, Y, Z]]
-            m1 = _min_angle(V2[np.asarray(opt1)]).min()
-            m2 = _min_angle(V2[np.asarray(opt2)]).min()
-            tris.extend(opt1 if m1 >= m2 else opt2)
+            quads.append([p, Y, Z, q])
         elif len(on) == 1:
             p = on[0]
             k = int(np.flatnonzero(split == p)[0])  # side k holds p: corners k, k+1
@@ -142,5 +139,12 @@ def insert_polyline(
         tris.append([corners[x], corners[y], p])
         tris.append([corners[x], p, corners[z]])
         remove[f] = True
+    if quads:
+        Q = np.asarray(quads, dtype=np.int64)
+        opt1 = np.stack([Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]], axis=1)
+        opt2 = np.stack([Q[:, [0, 1, 3]], Q[:, [3, 1, 2]]], axis=1)
+        m1 = _min_angle(V2[opt1.reshape(-1, 3)]).reshape(-1, 2).min(1)
+        m2 = _min_angle(V2[opt2.reshape(-1, 3)]).reshape(-1, 2).min(1)
+        tris.extend(np.where((m1 >= m2)[:, None, None], opt1, opt2).reshape(-1, 3).tolist())
     F2 = np.concatenate([F[~remove], np.asarray(tris, dtype=np.int64).reshape(-1, 3)])
     return V2, F2, path.astype(np.int64)

@@ -100,20 +100,21 @@ def _first_face(topo: MeshTopology, v: int, d: np.ndarray, exclude: int = -1) ->
     return best
 
 
-def _face_frames(topo: MeshTopology, face_dir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-triangle 2-D corner coordinates (m, 3, 2) and directions (m, 2) in its own plane."""
-    V, F = topo.V, topo.F
+def _face_frames(topo: MeshTopology, face_dir: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """2-D corner coordinates (k, 3, 2) and directions (k, 2) of triangles in their own planes."""
+    V, F = topo.V, topo.F[faces]
     o = V[F[:, 0]]
     e1 = V[F[:, 1]] - o
     l1 = np.linalg.norm(e1, axis=1)
     ex = e1 / l1[:, None]
-    ey = np.cross(topo.face_normals, ex)
+    ey = np.cross(topo.face_normals[faces], ex)
     e2 = V[F[:, 2]] - o
     C = np.zeros((len(F), 3, 2))
     C[:, 1, 0] = l1
     C[:, 2, 0] = (e2 * ex).sum(1)
     C[:, 2, 1] = (e2 * ey).sum(1)
-    D = np.stack([(face_dir * ex).sum(1), (face_dir * ey).sum(1)], axis=1)
+    fd = face_dir[faces]
+    D = np.stack([(fd * ex).sum(1), (fd * ey).sum(1)], axis=1)
     return C, D
 
 
@@ -135,7 +136,14 @@ def trace_streamline(
     fe = topo.face_edges
     ef = topo.edge_faces
     E = topo.edges
-    C, D = _face_frames(topo, face_dir)
+    frames: dict[int, tuple[list, list]] = {}
+
+    def frame(g: int) -> tuple[list, list]:
+        """2-D corners and direction of triangle g in its own plane (computed once per triangle)."""
+        if g not in frames:
+            C, D = _face_frames(topo, face_dir, np.array([g]))
+            frames[g] = (C[0].tolist(), D[0].tolist())
+        return frames[g]
     in_b = np.zeros(topo.n_vertices, bool)
     in_b[target_loop] = True
     bnd = topo.boundary_vertex_mask
@@ -143,7 +151,7 @@ def trace_streamline(
     vf = topo.vertex_faces
     f = _first_face(topo, start, face_dir[vf.indices[vf.indptr[start] : vf.indptr[start + 1]]].mean(0))
     k0 = int(np.flatnonzero(F[f] == start)[0])
-    q = C[f, k0].tolist()
+    q = frame(f)[0][k0]
     entry = -1
     faces: list[int] = []
     nodes, ts = [int(start)], [0.0]
@@ -158,8 +166,7 @@ def trace_streamline(
         return Streamline(pts, np.asarray(faces, dtype=np.int64), nd, tt)
 
     for _ in range(steps):
-        dx, dy = D[f].tolist()
-        cs = C[f].tolist()
+        cs, (dx, dy) = frame(f)
         fes = fe[f].tolist()
         best_t, best_k, best_s = np.inf, -1, 0.5
         qx, qy = q
@@ -194,7 +201,7 @@ def trace_streamline(
             if bnd[v]:
                 raise SeamError("the streamline leaves the face through the loop it started from")
             f = _first_face(topo, v, face_dir[f], exclude=f)
-            q = C[f, int(np.flatnonzero(F[f] == v)[0])].tolist()
+            q = frame(f)[0][int(np.flatnonzero(F[f] == v)[0])]
             entry = -1
             continue
         nodes.append(nv + e)
@@ -208,8 +215,9 @@ def trace_streamline(
         kg = int(np.flatnonzero(fe[g] == e)[0])
         # position on side kg of g (corner kg -> kg+1 runs the other way round)
         sg = se if int(F[g, kg]) == i else 1.0 - se
-        a2, b2 = C[g, kg], C[g, (kg + 1) % 3]
-        q = (a2 + sg * (b2 - a2)).tolist()
+        cg = frame(g)[0]
+        a2, b2 = cg[kg], cg[(kg + 1) % 3]
+        q = [a2[0] + sg * (b2[0] - a2[0]), a2[1] + sg * (b2[1] - a2[1])]
         f = g
         entry = e
     raise SeamError(f"the streamline did not reach the other loop within {steps} triangles")

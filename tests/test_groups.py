@@ -354,12 +354,56 @@ def test_no_groups_seams_faces_independently():
     assert sum(bool(f["seams"]) for f in res.report["faces"]) == 3
 
 
-def test_many_holes_complete():
+@pytest.mark.parametrize("mode", ["seam", "split"])
+def test_many_holes_complete(mode):
     fx = fixture("tube_with_many_holes")
-    res = seamed("tube_with_many_holes", "split")
+    res = seamed("tube_with_many_holes", mode)
     assert res.report["valid"] and same_area(fx.shape, res.shape)
-    big = [f for f in res.report["faces"] if f["role"] == "pipe" and f["loops"] >= 30]
-    assert big and (big[0]["seams"] or big[0]["note"])
+    (big,) = [f for f in res.report["faces"] if f["role"] == "pipe" and f["loops"] >= 30]
+    assert big["method"] == "continuous"
+    if mode == "split" and not big["seams"]:
+        pytest.xfail("write-back, split mode: the extra cut half a period from the seam "
+                     f"(the seam runs on the native seam here) crosses the holes: {big['note']!r}")
+    assert big["seams"], big["note"]
+    pts = np.vstack(big["seams"])
+    assert np.ptp(np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))) <= 2.0
+
+
+def test_seam_through_ten_holes_written_as_portions():
+    """Started at 60 degrees the seam runs through a row of 10 holes: 11 portions, each
+    from loop to loop, written back in both modes."""
+    from pipeseam.occ import pipeline
+    from pipeseam.occ.classify import classify_faces
+    from pipeseam.occ.tessellate import model_size, tessellate
+    from pipeseam.occ.writeback import write_seams
+
+    shape = fixture("tube_with_many_holes").shape
+    fms = tessellate(shape, None, 0.26)
+    fm, role = fms[0], classify_faces(fms, model_size(shape))[0]
+    end = fm.vertices[fm.loops[role.end_loops[0]].nodes]
+    seed = np.array([5 * np.cos(np.pi / 3), 5 * np.sin(np.pi / 3), end[0, 2]])
+    polys, used, _, _ = pipeline._solve_face(fm, role, "continuous", 10**7, (0, seed))
+    assert used == "continuous" and len(polys) == 11
+    for mode in ("seam", "split"):
+        wr = write_seams(shape, {0: polys}, mode=mode)
+        assert wr.faces[0].ok and wr.valid and same_area(shape, wr.shape), wr.faces[0].note
+
+
+def test_cli_no_groups(tmp_path):
+    import json
+
+    from pipeseam.cli import main
+    from pipeseam.occ import write_shape
+
+    src = write_shape(fixture("hollow_pipe").shape, tmp_path / "in.step")
+    for flag, n_groups in (([], 1), (["--no-groups"], 0)):
+        rep = tmp_path / f"r{n_groups}.json"
+        assert main(["seam", str(src), "-o", str(tmp_path / "out.step"), "--report", str(rep),
+                     "-q", *flag]) == 0
+        report = json.loads(rep.read_text())
+        assert len(report["groups"]) == n_groups and report["valid"]
+        assert all((f["group"] is None) == (n_groups == 0) for f in report["faces"]
+                   if f["role"] == "pipe")
 
 
 def test_close_on_bends_a_ring_seam_onto_its_start():

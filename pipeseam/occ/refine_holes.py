@@ -92,9 +92,9 @@ def refine_holed_face(fm: FaceMesh, ends: tuple[int, int], *, first_id: int = 0)
     hole_polys = [_hole_polygon(h, period, x0 / sx) * scale for h in xy[2:]]
     loop_pts = [fm.vertices[n] for n in loops_old]
     spacing = [np.linalg.norm(np.roll(p, -1, 0) - p, axis=1) for p in loop_pts]
-    # the end loops' spacing, but at most 3 times the holes' (the hole fill needs the
+    # the end loops' spacing, but at most twice the holes' (the hole fill needs the
     # triangles around a hole not much larger than its loop's edges)
-    h = float(min(np.mean(np.concatenate(spacing[:2])), 3.0 * np.mean(np.concatenate(spacing[2:]))))
+    h = float(min(np.mean(np.concatenate(spacing[:2])), 2.0 * np.mean(np.concatenate(spacing[2:]))))
     three = [np.vstack([c[:-1] + [k * length, 0.0] for k in (-1, 0, 1)] + [c[-1:] + [length, 0.0]]) for c in sc]
     polygon = np.vstack([three[0], three[1][::-1]])
     hole_copies = [hp + [k * length, 0.0] for hp in hole_polys for k in (-1, 0, 1)]

@@ -54,8 +54,8 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     Returns
     -------
     V : (n, 3) float64
-    F : (m, 3) int64
-    topo : MeshTopology
+    F : (m, 3) int64, the same triangles ordered by their lowest vertex index
+    topo : MeshTopology of (V, F)
 
     Raises
     ------
@@ -99,6 +99,11 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
         i = int(np.flatnonzero(~used)[0])
         raise MeshError(f"{int((~used).sum())} vertices are not used by any triangle (first: vertex {i})")
 
+    # triangles ordered by their lowest vertex: neighbouring triangles sit close in memory,
+    # which speeds every later gather on large meshes from unordered (e.g. Delaunay) input
+    key = F.min(axis=1)
+    if np.any(key[1:] < key[:-1]):
+        F = F[np.argsort(key, kind="stable")]
     topo = MeshTopology(V, F)
     # edges with more than two faces, or used twice in the same direction
     he = topo.halfedges

@@ -316,7 +316,7 @@ def solve_seam(
         log.warning(msg)
         warnings.append(msg)
         used = "dijkstra"
-    mesh = (V, F)
+    mesh = (V, np.asarray(faces, dtype=np.int64))  # the input's triangles, in the input's order
     if used in ("continuous", "edge"):
         try:
             if used == "continuous":

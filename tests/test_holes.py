@@ -161,7 +161,7 @@ def test_fill_continues_the_surface(pipe_cache):
     i, j = choose_end_loops(topo, topo.loops)
     hole = [lp for k, lp in enumerate(topo.loops) if k not in (i, j)]
     V2, F2, ff, fv = fill_holes(V, F, [hole[0][::-1]])  # either direction of the loop
-    V2, F2, t2 = validate_mesh(V2, F2)  # a 2-loop annulus: manifold, consistently oriented
+    _, _, t2 = validate_mesh(V2, F2)  # a 2-loop annulus: manifold, consistently oriented
     assert np.array_equal(V2[: len(V)], V) and np.array_equal(F2[: len(F)], F)
     assert fv.sum() == len(V2) - len(V) > 0 and ff.sum() == len(F2) - len(F)
     assert np.degrees(_min_angles(V2[F2[ff]]).min()) > 5.0

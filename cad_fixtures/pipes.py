@@ -235,17 +235,22 @@ def pipe_on_plate_fillet() -> Fixture:
                    expected_pipes=2, expected_planar=7, meta={"fillet_radius": 2.0})
 
 
-def tube_with_radial_hole() -> Fixture:
-    """A tube (r 5 / 4, length 30 along z) with a radial hole (r 1.5) through one wall."""
+def _drilled_tube(name: str, direction: tuple[float, float, float], notes: str) -> Fixture:
+    """A tube (r 5 / 4, length 30 along z) with a hole (r 1.5) drilled at z = 15 along ``direction``."""
     cq = _cq()
     tube = cq.Workplane("XY").circle(5.0).circle(4.0).extrude(30.0)
-    drill = cq.Solid.makeCylinder(1.5, 10.0, cq.Vector(0, 0, 15.0), cq.Vector(1, 0, 0))
+    drill = cq.Solid.makeCylinder(1.5, 10.0, cq.Vector(0, 0, 15.0), cq.Vector(*direction))
     shape = tube.val().cut(drill)
     axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 30, 20)]
-    return Fixture("tube_with_radial_hole", shape.wrapped, axis, 5.0,
-                   "outer cylinder with 3 loops (2 ends + hole), inner cylinder, the hole's "
-                   "bore (a short pipe), 2 annular end faces",
+    return Fixture(name, shape.wrapped, axis, 5.0, notes,
                    expected_pipes=3, expected_planar=2, meta={"inner_radius": 4.0})
+
+
+def tube_with_radial_hole() -> Fixture:
+    """A tube (r 5 / 4, length 30 along z) with a radial hole (r 1.5) through one wall."""
+    return _drilled_tube("tube_with_radial_hole", (1, 0, 0),
+                         "outer cylinder with 3 loops (2 ends + hole), inner cylinder, the hole's "
+                         "bore (a short pipe), 2 annular end faces")
 
 
 def hollow_pipe() -> Fixture:
@@ -422,15 +427,9 @@ def tube_with_side_hole() -> Fixture:
     """The tube of :func:`tube_with_radial_hole` with the hole drilled along +y, a quarter
     turn away from the native seams (which run at +x: :func:`tube_with_radial_hole` is
     drilled exactly where they run)."""
-    cq = _cq()
-    tube = cq.Workplane("XY").circle(5.0).circle(4.0).extrude(30.0)
-    drill = cq.Solid.makeCylinder(1.5, 10.0, cq.Vector(0, 0, 15.0), cq.Vector(0, 1, 0))
-    shape = tube.val().cut(drill)
-    axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 30, 20)]
-    return Fixture("tube_with_side_hole", shape.wrapped, axis, 5.0,
-                   "outer and inner cylinders with a hole each (3 loops), the hole's bore, "
-                   "2 annular end faces; the hole is away from the native seams",
-                   expected_pipes=3, expected_planar=2, meta={"inner_radius": 4.0})
+    return _drilled_tube("tube_with_side_hole", (0, 1, 0),
+                         "outer and inner cylinders with a hole each (3 loops), the hole's bore, "
+                         "2 annular end faces; the hole is away from the native seams")
 
 
 def hollow_elbow() -> Fixture:

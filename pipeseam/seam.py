@@ -84,6 +84,18 @@ class Seam:
     singularities: list[int] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
+    def to_trimesh(self):
+        """The seam's triangulation as a ``trimesh.Trimesh`` (for export: ``.export("face.ply")``).
+
+        The seam's vertex indices are kept in ``mesh.metadata["seam_paths"]``.
+        """
+        import trimesh
+
+        V, F = self.mesh
+        tm = trimesh.Trimesh(vertices=V, faces=F, process=False)
+        tm.metadata["seam_paths"] = [p.tolist() for p in self.path]
+        return tm
+
 
 def estimate_axis_field(
     topo: MeshTopology,

@@ -202,3 +202,16 @@ def test_continuous_keeps_existing_axial_edges(pipe_cache):
     s = pipeseam.solve_seam(p.vertices, p.faces)
     assert s.method == "continuous" and len(s.mesh[0]) == len(p.vertices)
     assert p.theta_spread(s.polylines[0]) < 1e-6
+
+
+def test_seam_mesh_exports_through_trimesh(pipe_cache, tmp_path):
+    import trimesh
+
+    p = pipe_cache("torus", 24, "jitter")
+    s = pipeseam.solve_seam(p.vertices, p.faces)
+    tm = s.to_trimesh()
+    assert len(tm.vertices) == len(s.mesh[0]) and tm.metadata["seam_paths"][0] == s.path[0].tolist()
+    out = tmp_path / "face.ply"
+    tm.export(out)
+    back = trimesh.load(out, process=False)
+    assert np.allclose(back.vertices, s.mesh[0]) and len(back.faces) == len(s.mesh[1])

@@ -86,9 +86,9 @@ NAMES = list(pipes.GROUP_FIXTURES)
 #: (fixture, mode) -> why the write-back does not take it yet (measured).
 XFAIL = {
     (name, mode): "write-back: the holed faces of a tube drilled where its native seam runs "
-                  "are refused ('face has a wire with 4 repeated edges; not a pipe annulus': "
-                  "the native seam is two edges, end loop - hole - end loop)"
-    for name in ("tube_with_radial_hole",) for mode in ("split", "seam")
+                  "are refused in seam mode (the native seam is two edges, end loop - hole - "
+                  "end loop)"
+    for name in ("tube_with_radial_hole",) for mode in ("seam",)
 }
 
 
@@ -343,9 +343,7 @@ def test_non_manifold_junction_in_a_model():
     assert sorted(len(g["faces"]) for g in res.report["groups"]) == [1, 1, 1, 1]
     assert len(tori) == 4 and all(f["method"] == "continuous" for f in tori)  # all solved
     assert res.report["valid"] and is_valid(res.shape) and same_area(sp.Shape(), res.shape)
-    if not all(f["seams"] for f in tori):  # the write-back's part, with or without groups
-        pytest.xfail("write-back: on the 4 solids sharing the cut discs the seams are not "
-                     f"written ({tori[0]['note']!r}), also with groups=False")
+    assert all(f["seams"] for f in tori), tori[0]["note"]
 
 
 def test_no_groups_seams_faces_independently():
@@ -361,9 +359,6 @@ def test_many_holes_complete(mode):
     assert res.report["valid"] and same_area(fx.shape, res.shape)
     (big,) = [f for f in res.report["faces"] if f["role"] == "pipe" and f["loops"] >= 30]
     assert big["method"] == "continuous"
-    if mode == "split" and not big["seams"]:
-        pytest.xfail("write-back, split mode: the extra cut half a period from the seam "
-                     f"(the seam runs on the native seam here) crosses the holes: {big['note']!r}")
     assert big["seams"], big["note"]
     pts = np.vstack(big["seams"])
     assert np.ptp(np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))) <= 2.0

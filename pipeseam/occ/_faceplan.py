@@ -74,6 +74,7 @@ class FaceInfo:
     seam: TopoDS_Edge | None
     period: np.ndarray = field(default_factory=lambda: np.zeros(2))
     holes: list[list[TopoDS_Edge]] = field(default_factory=list)
+    seam_edges: list[TopoDS_Edge] = field(default_factory=list)
 
     @property
     def periodic(self) -> bool:
@@ -124,15 +125,16 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
         edges = with_seam[0]
         holes = [w for w in wires if w is not edges]
         seam_pos = repeated(edges)
-        if len(seam_pos) != 2:
-            raise WriteBackError(
-                f"face has a wire with {len(seam_pos)} repeated edges; not a pipe annulus"
-            )
-        i, j = seam_pos
-        seam = edges[i]
-        loops = [edges[i + 1 : j], edges[j + 1 :] + edges[:i]]
-        if not loops[0] or not loops[1]:
-            raise WriteBackError("face has an empty loop")
+        if len(seam_pos) == 2:
+            i, j = seam_pos
+            seam = edges[i]
+            chain = [TopoDS.Edge_s(seam)]
+            loops = [edges[i + 1 : j], edges[j + 1 :] + edges[:i]]
+            if not loops[0] or not loops[1]:
+                raise WriteBackError("face has an empty loop")
+        else:
+            seam, chain, loops, split_holes = _seam_chain(edges, seam_pos)
+            holes = split_holes + holes
         f, l_ = BRep_Tool.Range_s(seam)
         tm = 0.5 * (f + l_)
         c1 = BRep_Tool.CurveOnSurface_s(seam, face, f, l_)
@@ -146,13 +148,71 @@ def analyse_face(face: TopoDS_Face) -> FaceInfo:
             raise WriteBackError("native seam's pcurves are not one period apart")
         period = np.zeros(2)
         period[k] = per
-        return FaceInfo(face, surf, loc, gsurf, loops, TopoDS.Edge_s(seam), period, holes)
+        info = FaceInfo(face, surf, loc, gsurf, loops, TopoDS.Edge_s(seam), period, holes)
+        info.seam_edges = chain
+        return info
     if len(wires) == 2 and not with_seam:
         return FaceInfo(face, surf, loc, gsurf, wires, None)
     raise WriteBackError(
         f"face has {len(wires)} wires and no single native seam; "
         "only periodic faces may have inner loops"
     )
+
+
+def _seam_chain(edges: list[TopoDS_Edge], seam_pos: list[int]):
+    """A native seam made of several edges (split by holes it runs through).
+
+    Each seam edge is used twice (FORWARD and REVERSED). The wire's other edges form
+    runs between seam uses: a closed run is an end loop, open runs are arcs of holes
+    the seam passes through, chained into hole loops.
+
+    Returns ``(seam, chain, loops, holes)``.
+    """
+    n = len(edges)
+    rep = set(seam_pos)
+    chain: list[TopoDS_Edge] = []
+    for i in seam_pos:
+        if not any(c.IsSame(edges[i]) for c in chain):
+            uses = [edges[j].Orientation() for j in seam_pos if edges[j].IsSame(edges[i])]
+            if sorted(int(o) for o in uses) != sorted([int(TopAbs_FORWARD), int(TopAbs_REVERSED)]):
+                raise WriteBackError(
+                    f"face has a wire with {len(seam_pos)} repeated edges; not a pipe annulus"
+                )
+            chain.append(TopoDS.Edge_s(edges[i]))
+    start = next(k for k in range(n) if k in rep and (k + 1) % n not in rep)
+    runs: list[list[TopoDS_Edge]] = []
+    cur: list[TopoDS_Edge] = []
+    for s in range(1, n + 1):
+        k = (start + s) % n
+        if k in rep:
+            if cur:
+                runs.append(cur)
+            cur = []
+        else:
+            cur.append(edges[k])
+    if cur:
+        runs.append(cur)
+
+    def ends(run):
+        return TopExp.FirstVertex_s(run[0], True), TopExp.LastVertex_s(run[-1], True)
+
+    loops = [r for r in runs if ends(r)[0].IsSame(ends(r)[1])]
+    arcs = [r for r in runs if not ends(r)[0].IsSame(ends(r)[1])]
+    if len(loops) != 2:
+        raise WriteBackError(
+            f"face has a wire with {len(seam_pos)} repeated edges; not a pipe annulus"
+        )
+    holes = []
+    while arcs:
+        hole = arcs.pop(0)
+        while not ends(hole)[1].IsSame(ends(hole)[0]):
+            nxt = next((a for a in arcs if ends(a)[0].IsSame(ends(hole)[1])), None)
+            if nxt is None:
+                raise WriteBackError("the native seam's hole arcs do not close")
+            arcs.remove(nxt)
+            hole = hole + nxt
+        holes.append(hole)
+    return chain[0], chain, loops, holes
 
 
 def _periodic(surf: Geom_Surface, k: int) -> Geom_Surface:

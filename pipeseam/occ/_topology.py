@@ -265,6 +265,17 @@ def oriented_pieces(pieces: list[Piece], edge: TopoDS_Edge) -> list[TopoDS_Edge]
     return [p.edge for p in pieces]
 
 
+def _uses(face: TopoDS_Face, edge: TopoDS_Edge) -> int:
+    """How often ``edge`` occurs in the face's wires (an edge on a surface shared by two
+    faces, e.g. torus quarters, has two pcurves on it but is used once per face)."""
+    n = 0
+    exp = TopExp_Explorer(face, TopAbs_EDGE)
+    while exp.More():
+        n += exp.Current().IsSame(edge)
+        exp.Next()
+    return n
+
+
 def rebuild_face_edges(
     face: TopoDS_Face,
     edges: TopTools_IndexedMapOfShape,
@@ -303,7 +314,7 @@ def rebuild_face_edges(
                     for p in oriented_pieces(pieces[mi], m):
                         builder.Add(wire, p)
             elif idx in pieces:
-                if BRep_Tool.IsClosed_s(e, fwd):
+                if BRep_Tool.IsClosed_s(e, fwd) and _uses(fwd, e) > 1:
                     raise WriteBackError("a split edge is a seam of a neighbouring face")
                 add_piece_pcurves(pieces[idx], e, fwd, new)
                 for p in oriented_pieces(pieces[idx], e):
@@ -333,12 +344,20 @@ def rebuild_shape(
     return new
 
 
+def _as_used(new: list, mapped, used) -> list:
+    """The new faces oriented for one use of a face (a face shared by two solids is used
+    with both orientations; the replacements carry the mapped occurrence's)."""
+    if used.Orientation() == mapped.Orientation():
+        return new
+    return [TopoDS.Face_s(f.Reversed()) for f in new]
+
+
 def _rebuild(shape, faces, replace):
     kind = shape.ShapeType()
     if kind == TopAbs_FACE:
         idx = faces.FindIndex(shape)
         if idx in replace:
-            new = replace[idx]
+            new = _as_used(replace[idx], faces.FindKey(idx), shape)
             if len(new) == 1:
                 return new[0], True
             shell = TopoDS_Shell()
@@ -356,7 +375,7 @@ def _rebuild(shape, faces, replace):
         if kind == TopAbs_SHELL and child.ShapeType() == TopAbs_FACE:
             idx = faces.FindIndex(child)
             if idx in replace:
-                children.extend(replace[idx])
+                children.extend(_as_used(replace[idx], faces.FindKey(idx), child))
                 changed = True
             else:
                 children.append(child)

@@ -147,6 +147,13 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
             if not 0 <= idx < faces.Extent():
                 raise WriteBackError(f"no face {idx} in the shape")
             info = analyse_face(TopoDS.Face_s(faces.FindKey(idx + 1)))
+            if mode == "seam" and len(info.seam_edges) > 1:
+                # the solved seam then usually runs through the hole too (portions):
+                # not written in seam mode yet (one seam edge per face)
+                raise WriteBackError(
+                    f"the native seam is a chain of {len(info.seam_edges)} edges through "
+                    "holes; seam mode does not take such a face yet"
+                )
             plan = Plan(idx, info, [])
             plan.orientation = faces.FindKey(idx + 1).Orientation()
             for poly in polys:
@@ -186,13 +193,76 @@ def _register_cuts(plans: dict[int, Plan], reg: Registry, mode: str, tol: float)
     for plan in plans.values():
         if len(plan.cuts) != 1:
             continue
-        loops = plan.info.loops
-        keys = []
-        for side in (0, 1):
-            pos, t = _key_on_loop(reg, loops[side], plan.cuts[0].keys[side])
-            opos, ot = loop_point_at(loops[side], pos, t, 0.5)
-            keys.append(reg.add(loops[side][opos], ot))
-        plan.cuts.append(Cut(None, 0.0, tuple(keys), False))
+        # the extra cut's split points are registered once the seam is fitted (its
+        # offset is chosen to keep clear of the holes): see _extra_cut_keys
+        plan.cuts.append(Cut(None, 0.0, None, False))
+
+
+def _hole_fractions(info, base) -> list[tuple[float, float]]:
+    """Per inner loop, the range of offsets (fractions of the period, from the seam
+    ``base``) that a copy of the seam moved by that offset would cross."""
+    k = int(np.argmax(np.abs(info.period)))
+    per = float(info.period[k])
+    ts = np.linspace(base.FirstParameter(), base.LastParameter(), 101)
+    buv = np.array([uv_of(base, t) for t in ts])
+    order = np.argsort(buv[:, 1 - k])
+    bv, bu = buv[order, 1 - k], buv[order, k]
+    out = []
+    for hole in info.holes:
+        pts = []
+        for e in hole:
+            f, l_ = BRep_Tool.Range_s(e, info.face)
+            for t in np.linspace(f, l_, 33):
+                pts.append(loop_uv(info, e, t, np.zeros(2)))
+        pts = np.array(pts)
+        d = (pts[:, k] - np.interp(pts[:, 1 - k], bv, bu)) / per
+        d = d - np.floor(d[0])
+        d = d - np.round(d - d[0])  # unwrap around the first point
+        out.append((float(d.min()), float(d.max())))
+    return out
+
+
+def _extra_offset(info, base, holes_done) -> float:
+    """Offset (fraction of the period) of the extra cut: 0.5 unless that crosses a hole,
+    else the candidate farthest from every hole (and from the seam itself)."""
+    if not info.holes:
+        return 0.5
+    ranges = [r for h, r in enumerate(_hole_fractions(info, base)) if h not in holes_done]
+
+    def clearance(f):
+        c = min(f, 1.0 - f)
+        for lo, hi in ranges:
+            for m in (-2, -1, 0, 1, 2):
+                a, b = lo + m, hi + m
+                c = min(c, 0.0 if a <= f <= b else min(abs(f - a), abs(f - b)))
+        return c
+
+    cands = np.linspace(0.05, 0.95, 181)
+    scores = np.array([clearance(f) for f in cands])
+    if clearance(0.5) >= 0.25 * scores.max() and clearance(0.5) > 0:
+        return 0.5
+    return float(cands[int(np.argmax(scores - 1e-3 * np.abs(cands - 0.5)))])
+
+
+def _extra_cut_keys(plan: Plan, reg: Registry, frac: float) -> tuple:
+    info = plan.info
+    base = plan.cuts[0]
+    k = int(np.argmax(np.abs(info.period)))
+    keys = []
+    for side in (0, 1):
+        loop = info.loops[side]
+        pos, t = _key_on_loop(reg, loop, base.keys[side])
+        end = base.curve.FirstParameter() if side == 0 else base.curve.LastParameter()
+        target = uv_of(base.curve, end) + frac * info.period
+        best = None
+        for f in sorted({frac, 1.0 - frac}):
+            opos, ot = loop_point_at(loop, pos, t, f)
+            uv = loop_uv(info, loop[opos], ot, target)
+            d = abs(uv[k] - target[k])
+            if best is None or d < best[0]:
+                best = (d, opos, ot)
+        keys.append(reg.add(loop[best[1]], best[2]))
+    return tuple(keys)
 
 
 def _key_on_loop(reg: Registry, loop: list[TopoDS_Edge], key: tuple) -> tuple[int, float]:
@@ -254,7 +324,20 @@ def _fit_cuts(plan: Plan, reg: Registry, tol: float):
         if cut.solved:
             continue
         base = plan.cuts[0]
-        shift = 0.5 * info.period
+        frac = 0.5
+        if cut.keys is None:
+            if info.periodic:
+                frac = _extra_offset(info, base.curve, set(base.holes))
+            cut.keys = _extra_cut_keys(plan, reg, frac) if info.periodic else None
+            if cut.keys is None:  # a non-periodic face: half-way round each loop
+                keys = []
+                for side in (0, 1):
+                    lp = info.loops[side]
+                    pos, t = _key_on_loop(reg, lp, base.keys[side])
+                    opos, ot = loop_point_at(lp, pos, t, 0.5)
+                    keys.append(reg.add(lp[opos], ot))
+                cut.keys = tuple(keys)
+        shift = frac * info.period
         s_a = uv_of(base.curve, base.curve.FirstParameter()) + shift
         s_b = uv_of(base.curve, base.curve.LastParameter()) + shift
         (pa, ta), (pb, tb) = (_key_on_loop(reg, info.loops[s], cut.keys[s]) for s in (0, 1))
@@ -289,7 +372,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
     for idx in notes:
         excluded.add(idx)
     failed: dict[int, str] = {}
-    removed = {maps.edges.FindIndex(p.info.seam) for p in plans.values() if p.info.seam}
+    removed = {maps.edges.FindIndex(e) for p in plans.values() for e in (p.info.seam_edges or [])}
     edges = _index_map(shape, TopAbs_EDGE)  # the input's edges, then merged loop edges
     alias = merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
     if alias:  # loops changed: snap the seam ends again

@@ -83,13 +83,8 @@ from pipeseam.occ import faces_of  # noqa: E402
 from tests._brep_checks import ANALYTIC, angle_spread_deg, is_valid, same_area  # noqa: E402
 
 NAMES = list(pipes.GROUP_FIXTURES)
-#: (fixture, mode) -> why the write-back does not take it yet (measured).
-XFAIL = {
-    (name, mode): "write-back: the holed faces of a tube drilled where its native seam runs "
-                  "are refused in seam mode (the native seam is two edges, end loop - hole - "
-                  "end loop)"
-    for name in ("tube_with_radial_hole",) for mode in ("seam",)
-}
+#: (fixture, mode) -> why the write-back does not take it yet (measured); none left.
+XFAIL: dict[tuple[str, str], str] = {}
 
 
 @functools.lru_cache(maxsize=None)

@@ -108,7 +108,8 @@ def test_seam_mode_one_seam_edge_per_pipe_face(name, mode):
         if not f["seams"]:
             continue
         assert len(f["output_faces"]) == 1
-        assert seam_edge_count(out[f["output_faces"][0]]) == 1
+        # one seam edge per portion (a seam crossing a hole is cut into portions)
+        assert seam_edge_count(out[f["output_faces"][0]]) == len(f["seams"])
 
 
 @pytest.mark.parametrize("name,mode", [("demo_assembly", "split"), ("hollow_pipe", "seam"),

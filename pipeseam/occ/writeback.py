@@ -147,13 +147,6 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
             if not 0 <= idx < faces.Extent():
                 raise WriteBackError(f"no face {idx} in the shape")
             info = analyse_face(TopoDS.Face_s(faces.FindKey(idx + 1)))
-            if mode == "seam" and len(info.seam_edges) > 1:
-                # the solved seam then usually runs through the hole too (portions):
-                # not written in seam mode yet (one seam edge per face)
-                raise WriteBackError(
-                    f"the native seam is a chain of {len(info.seam_edges)} edges through "
-                    "holes; seam mode does not take such a face yet"
-                )
             plan = Plan(idx, info, [])
             plan.orientation = faces.FindKey(idx + 1).Orientation()
             for poly in polys:

@@ -29,6 +29,19 @@ ALL = {**FIXTURES, **EXTRA_FIXTURES}
 XFAIL: dict[tuple[str, str], str] = {}
 
 
+def fixture_mode_cases() -> list:
+    """``pytest.param(name, mode)`` for every fixture in both modes, XFAIL cases marked."""
+    import pytest
+
+    out = []
+    for name in ALL:
+        for mode in ("split", "seam"):
+            marks = [pytest.mark.xfail(reason=XFAIL[(name, mode)], strict=False)] \
+                if (name, mode) in XFAIL else []
+            out.append(pytest.param(name, mode, marks=marks, id=f"{name}-{mode}"))
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def fixture(name: str):
     return ALL[name]()

@@ -15,7 +15,7 @@ pytest.importorskip("cadquery")
 
 from pipeseam.cli import main  # noqa: E402
 from pipeseam.occ import faces_of, read_shape, write_shape  # noqa: E402
-from tests._brep_checks import ALL, XFAIL, fixture, is_valid, same_area  # noqa: E402
+from tests._brep_checks import fixture, fixture_mode_cases, is_valid, same_area  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,13 +27,7 @@ def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 
 def _cases():
-    out = []
-    for name in ALL:
-        for mode in ("split", "seam"):
-            marks = [pytest.mark.xfail(reason=XFAIL[(name, mode)], strict=False)] \
-                if (name, mode) in XFAIL else []
-            out.append(pytest.param(name, mode, marks=marks, id=f"{name}-{mode}"))
-    return out
+    return fixture_mode_cases()
 
 
 @pytest.mark.parametrize("name,mode", _cases())

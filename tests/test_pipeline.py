@@ -13,9 +13,9 @@ from pipeseam.occ import faces_of, read_shape, write_shape  # noqa: E402
 from pipeseam.occ.pipeline import add_seams_to_shape  # noqa: E402
 from tests._brep_checks import (  # noqa: E402
     ALL,
-    XFAIL,
     angle_spread_deg,
     fixture,
+    fixture_mode_cases,
     is_valid,
     same_area,
     seam_distance,
@@ -26,13 +26,7 @@ from tests._brep_checks import (  # noqa: E402
 
 
 def _cases():
-    out = []
-    for name in ALL:
-        for mode in ("split", "seam"):
-            marks = [pytest.mark.xfail(reason=XFAIL[(name, mode)], strict=False)] \
-                if (name, mode) in XFAIL else []
-            out.append(pytest.param(name, mode, marks=marks, id=f"{name}-{mode}"))
-    return out
+    return fixture_mode_cases()
 
 
 CASES = _cases()

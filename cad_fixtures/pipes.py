@@ -102,6 +102,19 @@ def _sample(edges, n_per_edge: int = 64) -> np.ndarray:
     return np.array([[p.x, p.y, p.z] for p in pts])
 
 
+def _up_over_down(pts):
+    """Line up, quarter arc, line across, quarter arc, line down through the 6 points ``pts``."""
+    cq = _cq()
+    edges = [
+        cq.Edge.makeLine(pts[0], pts[1]),
+        cq.Edge.makeTangentArc(pts[1], cq.Vector(0, 0, 1), pts[2]),
+        cq.Edge.makeLine(pts[2], pts[3]),
+        cq.Edge.makeTangentArc(pts[3], cq.Vector(1, 0, 0), pts[4]),
+        cq.Edge.makeLine(pts[4], pts[5]),
+    ]
+    return edges, cq.Wire.assembleEdges(edges)
+
+
 def _sweep(profile, path, *, frenet: bool = False, inner=None):
     cq = _cq()
     return cq.Solid.sweep(profile, inner or [], path, makeSolid=True, isFrenet=frenet)
@@ -280,14 +293,7 @@ def demo_assembly() -> Fixture:
     r, bend = 3.0, 8.0
     pts = [cq.Vector(0, 0, 2), cq.Vector(0, 0, 20), cq.Vector(bend, 0, 20 + bend),
            cq.Vector(40 - bend, 0, 20 + bend), cq.Vector(40, 0, 20), cq.Vector(40, 0, 5)]
-    edges = [
-        cq.Edge.makeLine(pts[0], pts[1]),
-        cq.Edge.makeTangentArc(pts[1], cq.Vector(0, 0, 1), pts[2]),
-        cq.Edge.makeLine(pts[2], pts[3]),
-        cq.Edge.makeTangentArc(pts[3], cq.Vector(1, 0, 0), pts[4]),
-        cq.Edge.makeLine(pts[4], pts[5]),
-    ]
-    path = cq.Wire.assembleEdges(edges)
+    edges, path = _up_over_down(pts)
     pipe1 = _sweep(_circle_at_start(path, r), path)
     plate = (cq.Workplane("XY").box(40, 40, 4).faces(">Z").workplane()
              .rect(28, 28, forConstruction=True).vertices().hole(4.0)).val()
@@ -359,14 +365,7 @@ def pipe_rack(n_pipes: int = 10) -> Fixture:
         y, h, w = 8.0 * k, 20.0 + 2.0 * k, 30.0 + 3.0 * (k % 3)
         pts = [cq.Vector(0, y, 0), cq.Vector(0, y, h), cq.Vector(bend, y, h + bend),
                cq.Vector(w - bend, y, h + bend), cq.Vector(w, y, h), cq.Vector(w, y, 0)]
-        edges = [
-            cq.Edge.makeLine(pts[0], pts[1]),
-            cq.Edge.makeTangentArc(pts[1], cq.Vector(0, 0, 1), pts[2]),
-            cq.Edge.makeLine(pts[2], pts[3]),
-            cq.Edge.makeTangentArc(pts[3], cq.Vector(1, 0, 0), pts[4]),
-            cq.Edge.makeLine(pts[4], pts[5]),
-        ]
-        path = cq.Wire.assembleEdges(edges)
+        edges, path = _up_over_down(pts)
         builder.Add(comp, _sweep(_circle_at_start(path, r), path).wrapped)
         axes.append(_sample(edges, 30))
     return Fixture(f"pipe_rack_{5 * n_pipes}", comp, axes, r,

@@ -306,7 +306,7 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     require("OCP", "cad")
     gmsh = require("gmsh", "mesh")
     from pipeseam.api import add_seams
-    from pipeseam.occ.io import _quiet_native_output, to_topods, write_shape
+    from pipeseam.occ.io import quiet_native_output, to_topods, write_shape
 
     if output is not None and Path(output).suffix.lower() not in FORMATS:
         raise PipeseamError(f"{output}: unknown mesh format (use one of {', '.join(FORMATS)})")
@@ -327,7 +327,7 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     inp, role, patch = _roles(seam_report, len(areas), structured)
     with tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp:
         brep = write_shape(model, Path(tmp) / "model.brep")
-        with _quiet_native_output():
+        with quiet_native_output():
             gmsh.initialize(["", "-noenv"])
         try:
             gmsh.option.setNumber("General.Terminal", 0)

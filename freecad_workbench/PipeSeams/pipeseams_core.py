@@ -37,7 +37,6 @@ CadQuery).
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import inspect
 import io
@@ -45,7 +44,6 @@ import os
 import re
 import site
 import sys
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -206,30 +204,6 @@ def part_to_occ(shape: Part.Shape) -> Any:
     return out
 
 
-@contextlib.contextmanager
-def _quiet_fds() -> Iterator[None]:
-    """Send what OCCT's STEP writer prints on fds 1 and 2 to /dev/null meanwhile."""
-    saved = []
-    try:
-        for stream in (sys.stdout, sys.stderr):
-            with contextlib.suppress(Exception):
-                stream.flush()
-        null = os.open(os.devnull, os.O_WRONLY)
-        for fd in (1, 2):
-            with contextlib.suppress(OSError):
-                saved.append((fd, os.dup(fd)))
-                os.dup2(null, fd)
-        os.close(null)
-    except OSError:
-        pass
-    try:
-        yield
-    finally:
-        for fd, copy in saved:
-            os.dup2(copy, fd)
-            os.close(copy)
-
-
 def _centroids_occ(shape: Any) -> list[tuple[float, float, float, float]]:
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
@@ -264,13 +238,14 @@ def part_to_occ_as_step(shape: Part.Shape) -> tuple[Any, str]:
     import tempfile
 
     from pipeseam.occ import read_shape
+    from pipeseam.occ.io import quiet_native_output
 
     ref = [(f.CenterOfMass.x, f.CenterOfMass.y, f.CenterOfMass.z, f.Area) for f in shape.Faces]
     size = max(shape.BoundBox.DiagonalLength, 1e-12)
     try:
         with tempfile.TemporaryDirectory(prefix="pipeseams_") as tmp:
             path = os.path.join(tmp, "shape.step")
-            with _quiet_fds():
+            with quiet_native_output():
                 shape.exportStep(path)
             occ = read_shape(path)
         got = _centroids_occ(occ)

@@ -62,7 +62,7 @@ def _count_faces(shape: TopoDS_Shape) -> int:
 
 
 @contextlib.contextmanager
-def _quiet_native_output(enabled: bool = True) -> Iterator[None]:
+def quiet_native_output(enabled: bool = True) -> Iterator[None]:
     """Send what OCCT prints on the C level (fds 1 and 2) to /dev/null meanwhile."""
     if not enabled:
         yield
@@ -130,14 +130,14 @@ def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
     if kind == "step":
         reader = STEPControl_Reader()
         try:
-            with _quiet_native_output(quiet):
+            with quiet_native_output(quiet):
                 status = reader.ReadFile(str(path))
         except Exception as exc:  # OCCT exceptions surface as Standard_Failure
             raise BRepError(f"{path}: not a readable STEP file ({exc})") from exc
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: not a readable STEP file (reader status {status.name})")
         try:
-            with _quiet_native_output(quiet):
+            with quiet_native_output(quiet):
                 nroots = reader.TransferRoots()
         except Exception as exc:
             raise BRepError(f"{path}: the STEP file could not be translated ({exc})") from exc
@@ -147,7 +147,7 @@ def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
     else:
         shape = TopoDS_Shape()
         try:
-            with _quiet_native_output(quiet):
+            with quiet_native_output(quiet):
                 ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
         except Exception as exc:
             raise BRepError(f"{path}: not a readable BREP file ({exc})") from exc
@@ -190,11 +190,11 @@ def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> P
         raise BRepError(f"{path}: the directory {parent} does not exist")
     if kind == "step":
         writer = STEPControl_Writer()
-        with _quiet_native_output(quiet):
+        with quiet_native_output(quiet):
             status = writer.Transfer(shape, STEPControl_AsIs)
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: the shape could not be translated to STEP")
-        with _quiet_native_output(quiet):
+        with quiet_native_output(quiet):
             status = writer.Write(str(path))
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: writing the STEP file failed")

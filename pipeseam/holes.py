@@ -329,7 +329,8 @@ def _portions(V2: np.ndarray, F2: np.ndarray, fill2: np.ndarray, path: np.ndarra
 
 
 def solve_with_holes(
-    solver: Callable, V: np.ndarray, F: np.ndarray, topo: MeshTopology, method: str, start: int | None, **kw
+    solver: Callable, V: np.ndarray, F: np.ndarray, topo: MeshTopology, method: str, start: int | None,
+    end_loops: tuple[int, int] | None = None, **kw
 ):
     """Seam of a face with more than 2 loops: fill the holes, solve, remove the fill.
 
@@ -338,6 +339,7 @@ def solve_with_holes(
     solver : :func:`pipeseam.seam.solve_seam` (called on the filled 2-loop face)
     V : (n, 3) float, F : (m, 3) int64, topo : the validated face and its topology
     method, start, kw : as for ``solve_seam``; ``start`` must lie on an end loop
+    end_loops : (int, int), optional, a vertex on each end loop (default: :func:`choose_end_loops`)
 
     Returns
     -------
@@ -350,10 +352,18 @@ def solve_with_holes(
     Raises
     ------
     MeshError
-        ``start`` is not on a loop, or is on a hole's loop; the holes cannot be filled.
+        ``start`` is not on a loop, or is on a hole's loop; the holes cannot be filled;
+        ``end_loops`` are not two vertices on two different loops.
     """
     loops = list(topo.loops)
-    i, j = choose_end_loops(topo, loops)
+    if end_loops is None:
+        i, j = choose_end_loops(topo, loops)
+    else:
+        on = [[q for q, lp in enumerate(loops) if np.any(lp == int(v))] for v in end_loops]
+        if not all(on) or on[0][0] == on[1][0]:
+            raise MeshError(f"end_loops {tuple(end_loops)} must be a vertex on each of two "
+                            "different boundary loops")
+        i, j = sorted((on[0][0], on[1][0]))
     holes = [lp for q, lp in enumerate(loops) if q not in (i, j)]
     if start is not None:
         start = int(start)

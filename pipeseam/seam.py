@@ -248,6 +248,7 @@ def solve_seam(
     anisotropy: float = 100.0,
     max_sweeps: int = 5,
     holes: bool = True,
+    end_loops: tuple[int, int] | None = None,
 ) -> Seam:
     """Solve an axially aligned seam on a triangulated pipe face (2 loops, or more with holes).
 
@@ -281,6 +282,9 @@ def solve_seam(
         starting and ending on a loop), ``mesh`` is the (adjusted) triangulation without
         the fill, the input's vertices keeping their indices, and ``loops`` lists the two
         end loops first, then the holes. ``False``: such faces raise MeshError.
+    end_loops : (int, int), optional
+        With holes: a vertex on each of the pipe's two end loops, when the caller knows
+        them (a B-rep face's native seam joins its ends); default: the rule above.
 
     Returns
     -------
@@ -297,7 +301,7 @@ def solve_seam(
     V, F, topo = validate_mesh(vertices, faces, max_loops=None if holes else 2)
     if len(topo.loops) > 2:
         kw = dict(init=init, weight=weight, anisotropy=anisotropy, max_sweeps=max_sweeps)
-        return solve_with_holes(solve_seam, V, F, topo, method, start, **kw)
+        return solve_with_holes(solve_seam, V, F, topo, method, start, end_loops=end_loops, **kw)
     loops = list(topo.loops)
     if start is None:
         start = default_start(topo, loops[0])

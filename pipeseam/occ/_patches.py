@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from OCP.BRep import BRep_Builder, BRep_Tool
-from OCP.TopAbs import TopAbs_FORWARD
-from OCP.TopExp import TopExp
+from OCP.TopAbs import TopAbs_FORWARD, TopAbs_VERTEX
+from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Wire
 
 from ._faceplan import FaceInfo, WriteBackError, nearest_shift
@@ -104,6 +104,23 @@ def _cut_elements(cut: Cut, rev: bool, exp_holes) -> list[tuple]:
     return out
 
 
+def _gap3d(info: FaceInfo, a: np.ndarray, b: np.ndarray) -> float:
+    """3-D distance between two points of the face's parameter plane."""
+    pa = info.surf.Value(float(a[0]), float(a[1]))
+    return float(pa.Distance(info.surf.Value(float(b[0]), float(b[1]))))
+
+
+def _vertex_tolerance(info: FaceInfo) -> float:
+    """The largest vertex tolerance of the input face: how far apart consecutive pcurves
+    of a valid face may end (CAD systems other than OCCT leave such gaps)."""
+    exp = TopExp_Explorer(info.face, TopAbs_VERTEX)
+    tol = 1e-7
+    while exp.More():
+        tol = max(tol, BRep_Tool.Tolerance_s(TopoDS.Vertex_s(exp.Current())))
+        exp.Next()
+    return tol
+
+
 def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple]:
     """Chain wire elements in the parameter plane, shifting each by whole periods.
 
@@ -121,7 +138,8 @@ def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple
             a, b = uv_of(c, piece.a), uv_of(c, piece.b)
             s_uv, e_uv = (a, b) if item.Orientation() == TopAbs_FORWARD else (b, a)
         shift = shift0 if prev_end is None else nearest_shift(info, prev_end - s_uv)
-        if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6:
+        if prev_end is not None and np.linalg.norm(prev_end - s_uv - shift) > 1e-6 and \
+                _gap3d(info, prev_end, s_uv + shift) > _vertex_tolerance(info):
             raise WriteBackError("the new wire does not connect in the parameter plane")
         prev_end = e_uv + shift
         out.append((item, rev, translated(c, shift), piece, s_uv + shift, e_uv + shift))

@@ -184,8 +184,11 @@ def classify_face(
     for li, lp in enumerate(fm.loops):
         for node in lp.nodes:
             loop_of[int(node)] = li
-    touched = sorted({loop_of[int(s[k])] for s in fm.seam_nodes for k in (0, -1)
-                      if int(s[k]) in loop_of})
+    # the native seam runs from one end loop to the other; a hole on it splits it into a
+    # chain (end -> hole -> ... -> end): the ends are the loops it touches an odd number
+    # of times, each hole on the chain is touched twice
+    hits = [loop_of[int(s[k])] for s in fm.seam_nodes for k in (0, -1) if int(s[k]) in loop_of]
+    touched = sorted({li for li in hits if hits.count(li) % 2 == 1})
     pool = touched if len(touched) >= 2 else list(range(nloops))
     pool = sorted(pool, key=lambda i: -perims[i])
     ends = (pool[0], pool[1])

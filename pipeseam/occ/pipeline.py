@@ -63,21 +63,45 @@ class PipelineResult:
     timings: dict = field(default_factory=dict)
 
 
-def _area(shape) -> float:
+def _area(shape, exact: bool = True) -> float:
+    """Surface area by ``BRepGProp``: adaptive to 1e-9, or (``exact=False``) its plain
+    Gauss rule, fast and good to a few digits (enough for a scale)."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(shape, props, 1e-9)
+    if exact:
+        BRepGProp.SurfaceProperties_s(shape, props, 1e-9)
+    else:
+        BRepGProp.SurfaceProperties_s(shape, props)
     return props.Mass()
 
 
-def _same_area(a: object, b: object, rel: float = 1e-6) -> tuple[bool, float, float]:
-    """Whether two shapes have the same total area to ``rel``.
+def _area_culprits(shape, wr, limit: float) -> dict[int, float]:
+    """Seamed faces whose area (accurate, :func:`pipeseam.occ._area.face_area`) changed
+    by more than ``limit``: ``{input face: |change|}``."""
+    from ._area import face_area
+
+    fin, fout = faces_of(shape), faces_of(wr.shape)
+    out = {}
+    for fr in wr.faces:
+        new = [fout[k] for k in fr.output_faces]
+        if len(new) == 1 and new[0].IsSame(fin[fr.index]):
+            continue
+        d = abs(sum(face_area(f) for f in new) - face_area(fin[fr.index]))
+        if d > limit:
+            out[fr.index] = d
+    return out
+
+
+def _same_area(a: object, b: object, rel: float = 1e-6,
+               scale: float | None = None) -> tuple[bool, float, float]:
+    """Whether two shapes have the same total area to ``rel`` (of ``scale``, default
+    the area of ``a``).
 
     ``BRepGProp`` first (fast); when it differs by less than 1e-4 relative, which
     is how far it drifts on rational B-spline sweeps, the accurate Gauss-Legendre
     integration of the write-back's ``_area`` module decides.
     """
     a0, a1 = _area(a), _area(b)
-    scale = max(abs(a0), 1e-300)
+    scale = max(abs(a0) if scale is None else scale, 1e-300)
     if abs(a1 - a0) <= rel * scale:
         return True, a0, a1
     if abs(a1 - a0) <= 1e-4 * scale:
@@ -86,8 +110,24 @@ def _same_area(a: object, b: object, rel: float = 1e-6) -> tuple[bool, float, fl
         except ImportError:  # pragma: no cover - the helper is part of the write-back
             return False, a0, a1
         a0, a1 = float(shape_area(a)), float(shape_area(b))
-        return abs(a1 - a0) <= rel * max(abs(a0), 1e-300), a0, a1
+        return abs(a1 - a0) <= rel * scale, a0, a1
     return False, a0, a1
+
+
+def _changed_faces(shape, out, results) -> tuple[object, object]:
+    """Compounds of the input faces the write-back replaced and of their output faces
+    (the faces it kept are the same objects, so only these can change the area)."""
+    from .io import make_compound
+
+    fin, fout = faces_of(shape), faces_of(out)
+    a, b = [], []
+    for fr in results:
+        new = [fout[k] for k in fr.output_faces]
+        if len(new) == 1 and new[0].IsSame(fin[fr.index]):
+            continue
+        a.append(fin[fr.index])
+        b.extend(new)
+    return make_compound(a), make_compound(b)
 
 
 def _is_valid(shape) -> bool:
@@ -190,7 +230,8 @@ def _solve_face(
         ev["start"] = "where the connected face's seam ends"
     else:
         first, start = 0, _start_vertex(mesh, ends[0], fraction)
-    seam = solve_seam(V, F, method=method, start=start)
+    end_vertices = tuple(int(mesh.loops[e].nodes[0]) for e in ends) if len(mesh.loops) > 2 else None
+    seam = solve_seam(V, F, method=method, start=start, end_loops=end_vertices)
     polys = [np.asarray(p, dtype=float) for p in seam.polylines]
     if len(polys) > 1:
         ev["portions"] = len(polys)
@@ -259,17 +300,41 @@ def run_pipeline(
     tolerance: float | None = None,
     groups: bool = True,
 ) -> PipelineResult:
-    """:func:`add_seams_to_shape` with the time spent in each stage."""
-    from .writeback import write_seams
+    """:func:`add_seams_to_shape` with the time spent in each stage.
+
+    Faces that lie on one surface (a cylinder written as two half faces) are merged
+    first (:func:`pipeseam.occ.regions.merge_split_surfaces`); the report still has
+    one entry per input face, each naming its ``region``.
+    """
+    from .regions import expand_report, merge_split_surfaces
 
     if mode not in MODES:
         raise BRepError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     if method not in METHODS:
         raise BRepError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     shape = to_topods(shape)
-    n_faces = len(faces_of(shape))
-    if n_faces == 0:
+    if len(faces_of(shape)) == 0:
         raise BRepError("the shape has no faces")
+    t0 = time.perf_counter()
+    merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b)[0])
+    t_merge = time.perf_counter() - t0
+    if faces is not None:
+        faces = sorted({merge.region_of[int(i)] for i in faces})
+    res = _run_merged(merge.shape, mode, method, linear_deflection, angular_deflection,
+                      faces, progress, tolerance, groups)
+    res.timings = {"recognition": t_merge, **res.timings}
+    unchanged = merge.merged and res.shape.IsSame(merge.shape)
+    if unchanged:  # nothing was written: hand back the input itself, not the merged copy
+        res.shape = shape
+    res.report = expand_report(res.report, merge, unchanged)
+    return res
+
+
+def _run_merged(shape, mode, method, linear_deflection, angular_deflection, faces, progress,
+                tolerance, groups) -> PipelineResult:
+    """The pipeline on a shape whose split surfaces are already merged."""
+    from .writeback import write_seams
+
     selected = None if faces is None else {int(i) for i in faces}
     timings: dict[str, float] = {}
     report_progress = progress or (lambda stage, done, total: None)
@@ -323,9 +388,21 @@ def run_pipeline(
         wr = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id, mode,
                            tolerance)
         seams.update(written)
+        area_notes: dict[int, str] = {}
+        total = _area(shape, exact=False)
+        for _ in range(3):  # faces whose area changed are kept unchanged, the rest written
+            blamed = _area_culprits(shape, wr, 1e-7 * total)
+            if not blamed:
+                break
+            for i, d in blamed.items():
+                written.pop(i, None)
+                area_notes[i] = f"its area changed by {d:.3g} ({d / total:.2g} of the model's)"
+            wr = write_seams(shape, written, mode=mode, tolerance=tolerance)
         for fr in wr.faces:
             entry = entries[fr.index]
-            if fr.index in written:
+            if fr.index in area_notes:
+                entry["note"] = f"kept unchanged: write-back failed: {area_notes[fr.index]}"
+            elif fr.index in written:
                 if fr.ok:
                     entry["seams"] = [_polyline_list(p) for p in seams[fr.index]]
                     entry["note"] = f"seamed ({entry['method']})"
@@ -334,7 +411,7 @@ def run_pipeline(
                     entry["note"] = f"kept unchanged: {fr.note}"
             entry["output_faces"] = list(fr.output_faces)
         out, valid = wr.shape, bool(wr.valid)
-        area_ok, a0, a1 = _same_area(shape, out)
+        area_ok, a0, a1 = _same_area(*_changed_faces(shape, out, wr.faces), scale=total)
         if not (valid and area_ok):
             why = "not valid" if not valid else f"area changed from {a0:.9g} to {a1:.9g}"
             note = f"the seamed shape was {why}; the input shape is returned unchanged"

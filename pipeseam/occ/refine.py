@@ -115,16 +115,31 @@ def _open_curve(xy: np.ndarray, period: float) -> np.ndarray:
 
 
 def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Even-odd point-in-polygon test; ``polygon`` ``(k, 2)`` closed implicitly."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    px, py = points[:, :1], points[:, 1:2]
-    cond = (a[None, :, 1] > py) != (b[None, :, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
-            b[None, :, 1] - a[None, :, 1])
-    hits = cond & (px < xcross)
-    return (hits.sum(axis=1) % 2) == 1
+    """Even-odd point-in-polygon test; ``polygon`` ``(k, 2)`` closed implicitly.
+
+    Points are sorted by y once; each polygon edge then tests only the points in its
+    own y band (a slice of that order), so the cost follows the crossings, not
+    points x edges.
+    """
+    points = np.asarray(points, dtype=float)
+    a = np.asarray(polygon, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    order = np.argsort(points[:, 1], kind="stable")
+    ys = points[order, 1]
+    xs = points[order, 0]
+    parity = np.zeros(len(points), dtype=np.int64)
+    lo_y, hi_y = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    # a point crosses edge (a, b) when min(ay, by) <= py < max(ay, by): (a.y > py) != (b.y > py)
+    lo = np.searchsorted(ys, lo_y, side="left")
+    hi = np.searchsorted(ys, hi_y, side="left")
+    for k in np.flatnonzero(hi > lo):
+        sl = slice(lo[k], hi[k])
+        ay, by = a[k, 1], b[k, 1]
+        x = a[k, 0] + (ys[sl] - ay) * (b[k, 0] - a[k, 0]) / (by - ay)
+        parity[sl] += xs[sl] < x
+    out = np.empty(len(points), dtype=bool)
+    out[order] = (parity % 2) == 1
+    return out
 
 
 def _metric(surf, d: int, samples: np.ndarray) -> tuple[float, float]:

@@ -44,6 +44,7 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from ._validity import culprits, free_edge_count, valid_after_repair
 from ._faceplan import (
     WriteBackError,
     analyse_face,
@@ -414,7 +415,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
     for plan in plans.values():
         try:
             new = build_face(plan, reg, pieces)
-            if not all(BRepCheck_Analyzer(f).IsValid() for f in new):
+            if not all(valid_after_repair(f, 0.1 * tol) for f in new):
                 raise WriteBackError("the seamed face is not valid")
             a0, a1 = _area(plan.info.face), sum(_area(f) for f in new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
@@ -434,7 +435,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
         face = TopoDS.Face_s(maps.faces.FindKey(g + 1))
         try:
             new = rebuild_face_edges(face, edges, pieces, alias)
-            if not BRepCheck_Analyzer(new).IsValid():
+            if not valid_after_repair(new, 0.1 * tol):
                 raise WriteBackError(f"neighbouring face {g} became invalid")
             a0, a1 = _area(face), _area(new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
@@ -493,24 +494,53 @@ def write_seams(
     notes: dict[int, str] = {}
     excluded: set[int] = set()
     built = None
-    for _ in range(len(seams) + 2):
+    input_valid = BRepCheck_Analyzer(shape).IsValid()
+    free_before: list[int] = []  # counted once, when a combined shape is first invalid
+    pending: list[set[int]] = []  # bisection: halves of the faces still to try
+    for _ in range(3 * len(seams) + 4):
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
             built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)
             break
-        if built is not None:
-            break
-        notes.update(failed)
-        excluded |= set(failed)
+        if built is None:
+            notes.update(failed)
+            excluded |= set(failed)
+            continue
+        if not input_valid or BRepCheck_Analyzer(built[0]).IsValid():
+            if not pending:
+                break
+            excluded -= pending.pop()  # the half left out: try it (a half that fails is split)
+            continue
+        planned = set(built[2])
+        if not free_before:
+            free_before.append(free_edge_count(shape))
+        blamed = culprits(built[0], built[1], maps, planned, free_before[0])
+        if blamed:
+            for idx in blamed:
+                notes[idx] = ("write-back made the shape invalid around this face (a free or "
+                              "unshared edge); face kept unchanged")
+            excluded |= blamed
+            continue
+        if len(planned) == 1:  # a single face, and nothing else to blame: it is the cause
+            idx = planned.pop()
+            notes[idx] = "write-back made the shape invalid; face kept unchanged"
+            excluded.add(idx)
+            continue
+        order = sorted(planned)  # nothing local to blame: leave half out, try the rest
+        half = set(order[len(order) // 2:])
+        excluded |= half
+        pending.append(half)
+    else:
+        built = None
     if built is None:
         for i in seams:
             if seams[i] and i not in notes:
                 notes[i] = "write-back failed: no consistent result"
     new_shape, replace, plans = built if built is not None else (shape, {}, {})
     valid = BRepCheck_Analyzer(new_shape).IsValid()
-    if not valid and replace and BRepCheck_Analyzer(shape).IsValid():
+    if not valid and replace and input_valid:  # pragma: no cover - the loop ran out
         for idx in plans:
             notes[idx] = "write-back made the shape invalid; face kept unchanged"
         new_shape, replace, plans = shape, {}, {}

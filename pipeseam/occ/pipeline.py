@@ -252,7 +252,8 @@ def _solve_face(
     return polys, seam.method, ev, first
 
 
-def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance):
+def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance,
+                  input_valid=None):
     """Faces whose write-back failed: solve them again from another start (3/8 of a turn
     further round the loop, not chained to a neighbour) and write again; keep the new
     result if more faces are seamed and it is valid.  ``seams`` is updated in place."""
@@ -275,7 +276,7 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
         retry[i], redone[i] = polys, (used, ev)
     if not redone:
         return wr
-    wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance)
+    wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance, input_valid=input_valid)
 
     def n_ok(w) -> int:
         return sum(f.ok for f in w.faces if f.index in seams)
@@ -316,12 +317,15 @@ def run_pipeline(
     if len(faces_of(shape)) == 0:
         raise BRepError("the shape has no faces")
     t0 = time.perf_counter()
-    merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b)[0])
+    input_valid = _is_valid(shape)
+    total = _area(shape, exact=False)
+    merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b, scale=total)[0],
+                                 input_valid)
     t_merge = time.perf_counter() - t0
     if faces is not None:
         faces = sorted({merge.region_of[int(i)] for i in faces})
     res = _run_merged(merge.shape, mode, method, linear_deflection, angular_deflection,
-                      faces, progress, tolerance, groups)
+                      faces, progress, tolerance, groups, input_valid, total)
     res.timings = {"recognition": t_merge, **res.timings}
     unchanged = merge.merged and res.shape.IsSame(merge.shape)
     if unchanged:  # nothing was written: hand back the input itself, not the merged copy
@@ -331,8 +335,9 @@ def run_pipeline(
 
 
 def _run_merged(shape, mode, method, linear_deflection, angular_deflection, faces, progress,
-                tolerance, groups) -> PipelineResult:
-    """The pipeline on a shape whose split surfaces are already merged."""
+                tolerance, groups, input_valid: bool, total: float) -> PipelineResult:
+    """The pipeline on a shape whose split surfaces are already merged (valid as the
+    input is: ``input_valid``; ``total``: its area, roughly)."""
     from .writeback import write_seams
 
     selected = None if faces is None else {int(i) for i in faces}
@@ -380,24 +385,25 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
 
     t2 = time.perf_counter()
     report_progress("write", 0, 1)
-    out, valid, note = shape, _is_valid(shape), ""
+    out, valid, note = shape, input_valid, ""
     for i in set(seams) - set(written):
         entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
     if written:
-        wr = write_seams(shape, written, mode=mode, tolerance=tolerance)
+        wr = write_seams(shape, written, mode=mode, tolerance=tolerance, input_valid=input_valid)
         wr = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id, mode,
-                           tolerance)
+                           tolerance, input_valid)
         seams.update(written)
         area_notes: dict[int, str] = {}
-        total = _area(shape, exact=False)
-        for _ in range(3):  # faces whose area changed are kept unchanged, the rest written
+        for _ in range(3 if not _same_area(*_changed_faces(shape, wr.shape, wr.faces),
+                                           scale=total)[0] else 0):  # faces whose area changed are kept unchanged, the rest written
             blamed = _area_culprits(shape, wr, 1e-7 * total)
             if not blamed:
                 break
             for i, d in blamed.items():
                 written.pop(i, None)
                 area_notes[i] = f"its area changed by {d:.3g} ({d / total:.2g} of the model's)"
-            wr = write_seams(shape, written, mode=mode, tolerance=tolerance)
+            wr = write_seams(shape, written, mode=mode, tolerance=tolerance,
+                             input_valid=input_valid)
         for fr in wr.faces:
             entry = entries[fr.index]
             if fr.index in area_notes:
@@ -415,7 +421,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
         if not (valid and area_ok):
             why = "not valid" if not valid else f"area changed from {a0:.9g} to {a1:.9g}"
             note = f"the seamed shape was {why}; the input shape is returned unchanged"
-            out, valid = shape, _is_valid(shape)
+            out, valid = shape, input_valid
             for entry in entries:
                 entry["output_faces"] = [entry["index"]]
                 if entry["seams"]:

@@ -24,7 +24,7 @@ from ..errors import require
 
 require("OCP", "cad")
 
-from OCP.BRep import BRep_Tool  # noqa: E402
+from OCP.BRep import BRep_Builder, BRep_Tool  # noqa: E402
 from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
 from OCP.BRepCheck import BRepCheck_Analyzer  # noqa: E402
 from OCP.BRepTools import BRepTools  # noqa: E402
@@ -33,7 +33,7 @@ from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain  # noqa: E402
 from OCP.Standard import Standard_Failure  # noqa: E402
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE  # noqa: E402
 from OCP.TopExp import TopExp, TopExp_Explorer  # noqa: E402
-from OCP.TopoDS import TopoDS, TopoDS_Shape  # noqa: E402
+from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape  # noqa: E402
 from OCP.TopTools import (  # noqa: E402
     TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,
@@ -98,19 +98,44 @@ def _is_plane(face) -> bool:
     return BRepAdaptor_Surface(TopoDS.Face_s(face)).GetType() == _T.GeomAbs_Plane
 
 
-def _planar_edges(shape: TopoDS_Shape) -> TopTools_MapOfShape:
+def _planar_edges(shape: TopoDS_Shape, faces: TopTools_IndexedMapOfShape) -> TopTools_MapOfShape:
     """Edges whose faces are all planar: kept, so planar faces are never merged."""
+    planar = [_is_plane(faces.FindKey(i)) for i in range(1, faces.Extent() + 1)]
     ef = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, ef)
     keep = TopTools_MapOfShape()
     for i in range(1, ef.Extent() + 1):
-        faces = list(ef.FindFromIndex(i))
-        if faces and all(_is_plane(f) for f in faces):
+        idx = [faces.FindIndex(f) for f in ef.FindFromIndex(i)]
+        if idx and all(planar[k - 1] for k in idx):
             keep.Add(ef.FindKey(i))
     return keep
 
 
-def merge_split_surfaces(shape: TopoDS_Shape, area_check=None) -> Merge:
+def _add_shared_edges(keep: TopTools_MapOfShape, faces: list) -> None:
+    """Add to ``keep`` the edges that two of ``faces`` share."""
+    seen = TopTools_IndexedMapOfShape()
+    for f in faces:
+        fe = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(f, TopAbs_EDGE, fe)
+        for j in range(1, fe.Extent() + 1):
+            e = fe.FindKey(j)
+            if seen.Contains(e):
+                keep.Add(e)
+            else:
+                seen.Add(e)
+
+
+def _compound(shapes) -> TopoDS_Compound:
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    for s in shapes:
+        builder.Add(comp, s)
+    return comp
+
+
+def merge_split_surfaces(shape: TopoDS_Shape, area_check=None,
+                         input_valid: bool | None = None) -> Merge:
     """Merge the faces of ``shape`` that lie on one non-planar surface.
 
     Parameters
@@ -118,9 +143,12 @@ def merge_split_surfaces(shape: TopoDS_Shape, area_check=None) -> Merge:
     shape : TopoDS_Shape
         The model.
     area_check : callable, optional
-        ``area_check(a, b) -> bool``: whether two shapes have the same area; the
-        merge is refused (the input returned) when it is False, or when the merged
-        shape is invalid while the input is valid.
+        ``area_check(a, b) -> bool``: whether two shapes have the same area, called
+        with the merged input faces and the faces they became; the merge is refused
+        (the input returned) when it is False, or when the merged shape is invalid
+        while the input is valid.
+    input_valid : bool, optional
+        Whether ``shape`` passes ``BRepCheck_Analyzer`` (checked here when not given).
 
     Returns
     -------
@@ -130,34 +158,48 @@ def merge_split_surfaces(shape: TopoDS_Shape, area_check=None) -> Merge:
     n = before.Extent()
     if n < 2:
         return _identity(shape, n)
-    try:
-        usd = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
-        usd.SetSafeInputMode(True)
-        usd.KeepShapes(_planar_edges(shape))
-        usd.Build()
-        merged = usd.Shape()
-        hist = usd.History()
-    except Standard_Failure as exc:  # pragma: no cover - OCCT refused the shape
-        return _identity(shape, n, f"merging faces on one surface failed: {exc}")
-    after = _face_map(merged)
-    if after.Extent() == n:
-        return _identity(shape, n)
-    region_of = []
-    for i in range(1, n + 1):
-        f = before.FindKey(i)
-        mods = list(hist.Modified(f)) if hist.IsSupportedType_s(f) else []
-        target = mods[0] if mods else f
-        k = after.FindIndex(target)
-        if k == 0:
-            return _identity(shape, n, f"merging faces on one surface lost face {i - 1}")
-        region_of.append(k - 1)
-    if BRepCheck_Analyzer(shape).IsValid() and not BRepCheck_Analyzer(merged).IsValid():
+    keep = _planar_edges(shape, before)
+    for _ in range(2):  # the second pass keeps apart what did not become a pipe surface
+        try:
+            usd = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
+            usd.SetSafeInputMode(True)
+            usd.KeepShapes(keep)
+            usd.Build()
+            merged = usd.Shape()
+            hist = usd.History()
+        except Standard_Failure as exc:  # pragma: no cover - OCCT refused the shape
+            return _identity(shape, n, f"merging faces on one surface failed: {exc}")
+        after = _face_map(merged)
+        if after.Extent() == n:
+            return _identity(shape, n)
+        region_of = []
+        for i in range(1, n + 1):
+            f = before.FindKey(i)
+            mods = list(hist.Modified(f)) if hist.IsSupportedType_s(f) else []
+            k = after.FindIndex(mods[0] if mods else f)
+            if k == 0:
+                return _identity(shape, n, f"merging faces on one surface lost face {i - 1}")
+            region_of.append(k - 1)
+        members: list[list[int]] = [[] for _ in range(after.Extent())]
+        for i, k in enumerate(region_of):
+            members[k].append(i)
+        # a merge is kept only where it makes a pipe surface (two half cylinders); quarter
+        # tori that would close into a whole torus, or fillet strips, stay as they are
+        undo = [m for k, m in enumerate(members)
+                if len(m) > 1 and not spans_full_period(after.FindKey(k + 1))]
+        if not undo:
+            break
+        for m in undo:
+            _add_shared_edges(keep, [before.FindKey(i + 1) for i in m])
+    if input_valid is None:
+        input_valid = bool(BRepCheck_Analyzer(shape).IsValid())
+    if input_valid and not BRepCheck_Analyzer(merged).IsValid():
         return _identity(shape, n, "merging faces on one surface gave an invalid shape")
-    if area_check is not None and not area_check(shape, merged):
+    joined = [k for k, m in enumerate(members) if len(m) > 1]
+    old_faces = _compound(before.FindKey(i + 1) for k in joined for i in members[k])
+    new_faces = _compound(after.FindKey(k + 1) for k in joined)
+    if area_check is not None and not area_check(old_faces, new_faces):
         return _identity(shape, n, "merging faces on one surface changed the area")
-    members: list[list[int]] = [[] for _ in range(after.Extent())]
-    for i, k in enumerate(region_of):
-        members[k].append(i)
     return Merge(merged, region_of, members)
 
 

@@ -360,7 +360,7 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
-def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
+def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
@@ -417,7 +417,8 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
             new = build_face(plan, reg, pieces)
             if not all(valid_after_repair(f, 0.1 * tol) for f in new):
                 raise WriteBackError("the seamed face is not valid")
-            a0, a1 = _area(plan.info.face), sum(_area(f) for f in new)
+            a0 = areas.setdefault(plan.index, _area(plan.info.face))
+            a1 = sum(_area(f) for f in new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
             replace[plan.index + 1] = new
@@ -437,7 +438,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes):
             new = rebuild_face_edges(face, edges, pieces, alias)
             if not valid_after_repair(new, 0.1 * tol):
                 raise WriteBackError(f"neighbouring face {g} became invalid")
-            a0, a1 = _area(face), _area(new)
+            a0, a1 = areas.setdefault(g, _area(face)), _area(new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
                 raise WriteBackError(f"neighbouring face {g} changed its area")
             replace[g + 1] = [new]
@@ -460,6 +461,7 @@ def write_seams(
     seams: dict[int, list[np.ndarray]],
     mode: str = "split",
     tolerance: float | None = None,
+    input_valid: bool | None = None,
 ) -> WriteResult:
     """Write solved seams into a shape as edges.
 
@@ -477,6 +479,8 @@ def write_seams(
     tolerance : float, optional
         How far the polylines may be from the surface and their ends from the loops;
         split points closer than this are merged. Default 1e-3 of the model size.
+    input_valid : bool, optional
+        Whether ``shape`` passes ``BRepCheck_Analyzer`` (checked here when not given).
 
     Returns
     -------
@@ -494,12 +498,15 @@ def write_seams(
     notes: dict[int, str] = {}
     excluded: set[int] = set()
     built = None
-    input_valid = BRepCheck_Analyzer(shape).IsValid()
+    if input_valid is None:
+        input_valid = bool(BRepCheck_Analyzer(shape).IsValid())
+    valid = input_valid
+    areas: dict[int, float] = {}  # input face areas, measured once over all attempts
     free_before: list[int] = []  # counted once, when a combined shape is first invalid
     pending: list[set[int]] = []  # bisection: halves of the faces still to try
     for _ in range(3 * len(seams) + 4):
         try:
-            built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes)
+            built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
             built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)
@@ -508,7 +515,8 @@ def write_seams(
             notes.update(failed)
             excluded |= set(failed)
             continue
-        if not input_valid or BRepCheck_Analyzer(built[0]).IsValid():
+        valid = bool(BRepCheck_Analyzer(built[0]).IsValid()) if built[1] else input_valid
+        if not input_valid or valid:
             if not pending:
                 break
             excluded -= pending.pop()  # the half left out: try it (a half that fails is split)
@@ -539,7 +547,8 @@ def write_seams(
             if seams[i] and i not in notes:
                 notes[i] = "write-back failed: no consistent result"
     new_shape, replace, plans = built if built is not None else (shape, {}, {})
-    valid = BRepCheck_Analyzer(new_shape).IsValid()
+    if built is None:
+        valid = input_valid
     if not valid and replace and input_valid:  # pragma: no cover - the loop ran out
         for idx in plans:
             notes[idx] = "write-back made the shape invalid; face kept unchanged"

@@ -1,4 +1,9 @@
-"""Every example in examples/ runs (in a subprocess, with a timeout)."""
+"""Every example in examples/ runs (in a subprocess, with a timeout).
+
+The FreeCAD FEM example needs ``freecadcmd``: where FreeCAD is not installed it is
+skipped, by the same rule as ``tests/test_freecad.py`` (a failure instead when the
+environment variable ``CI`` is set, since CI installs FreeCAD).
+"""
 
 from __future__ import annotations
 
@@ -13,8 +18,12 @@ import pytest
 pytest.importorskip("OCP")
 pytest.importorskip("cadquery")
 
+from tests.test_freecad import _require as _require_freecad  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
+# examples that run inside FreeCAD: the FreeCAD binary each one starts
+NEEDS_FREECAD = {"freecad_fem_example": "freecadcmd"}
 
 
 def _run(script: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -26,6 +35,8 @@ def _run(script: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("script", [s for s in EXAMPLES if s.name != "demo.py"],
                          ids=lambda s: s.stem)
 def test_example_runs(script, tmp_path):
+    if script.stem in NEEDS_FREECAD:
+        _require_freecad(NEEDS_FREECAD[script.stem])
     res = _run(script, cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "valid" in res.stdout

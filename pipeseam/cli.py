@@ -117,9 +117,13 @@ def seam_file(
     Returns
     -------
     report : dict
-        The report, with ``input`` and ``output`` set to the paths.
+        The report, with ``input`` and ``output`` set to the paths, and ``roundtrip``:
+        how the output file re-reads compared with the shape in memory
+        (:meth:`pipeseam.occ.roundtrip.RoundTrip.to_dict`; ``ok`` false means the file
+        is invalid or differs even after healing, ``note`` says how).
     timings : dict
-        Seconds for "reading", "tessellation", "solving", "writeback", "writing", "total".
+        Seconds for "reading", "tessellation", "solving", "writeback", "writing" (with
+        the re-read check), "total".
 
     Raises
     ------
@@ -127,8 +131,9 @@ def seam_file(
         Unreadable input, unknown extension, no faces, or the output cannot be written.
     """
     from .occ.errors import BRepError
-    from .occ.io import read_shape, write_shape
+    from .occ.io import read_shape
     from .occ.pipeline import run_pipeline
+    from .occ.roundtrip import check_file, write_checked
 
     t0 = time.perf_counter()
     output_path = Path(output_path)
@@ -148,12 +153,15 @@ def seam_file(
         # nothing was seamed: the output is the input file itself, byte for byte
         if Path(input_path).resolve() != output_path.resolve():
             shutil.copyfile(input_path, output_path)
+        roundtrip = check_file(output_path, shape)
     else:
-        write_shape(res.shape, output_path)
+        # written, re-read and compared with the shape in memory; healed where they differ
+        roundtrip = write_checked(res.shape, output_path)
     report = dict(res.report)
     report["input"], report["output"] = str(input_path), str(output_path)
+    report["roundtrip"] = roundtrip.to_dict()
     report = {k: report[k] for k in ("input", "output", "valid", "mode", "method", "note",
-                                     "groups", "faces")}
+                                     "groups", "faces", "roundtrip")}
     if report_path is not None:
         Path(report_path).write_text(json.dumps(report, indent=1))
     t3 = time.perf_counter()
@@ -167,7 +175,19 @@ def _summary(report: dict, seconds: float) -> str:
     seamed = sum(bool(f["seams"]) for f in faces)
     line = (f"pipeseam: {len(faces)} faces, {pipes} pipe faces, {seamed} seamed "
             f"({report['mode']}), valid: {report['valid']}, {seconds:.1f} s -> {report['output']}")
-    return line + (f"\npipeseam: {report['note']}" if report.get("note") else "")
+    line += f"\npipeseam: {report['note']}" if report.get("note") else ""
+    rt = report.get("roundtrip") or {}
+    if rt.get("ok") and rt.get("note"):  # healed, or faces changed within tolerance
+        line += f"\npipeseam: {report['output']}: {rt['note']}"
+    return line
+
+
+def _roundtrip_warning(report: dict) -> str | None:
+    """One line when the file written does not re-read as the shape in memory."""
+    rt = report.get("roundtrip") or {}
+    if not rt or rt.get("ok"):
+        return None
+    return f"pipeseam: warning: {report['output']}: {rt.get('note') or 'differs when re-read'}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -209,6 +229,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             bar.close()
         if not args.quiet:
             print(_summary(report, time.perf_counter() - t0), file=sys.stderr)
+        warning = _roundtrip_warning(report)
+        if warning is not None:  # also with --quiet: the file is not what was written
+            print(warning, file=sys.stderr)
         return EXIT_OK
     except KeyboardInterrupt:  # pragma: no cover
         print("pipeseam: interrupted", file=sys.stderr)

@@ -16,6 +16,7 @@ from .errors import BRepError
 from .io import faces_of, from_topods, read_shape, to_topods, write_shape
 from .pipeline import add_seams_to_shape
 from .refine import RefineError, refine_face_mesh
+from .roundtrip import RoundTrip, check_file, write_checked
 from .tessellate import FaceMesh, LoopInfo, model_size, tessellate
 from .writeback import (
     FaceWriteResult,
@@ -40,6 +41,7 @@ __all__ = [
     "FaceRole",
     "LoopInfo",
     "RefineError",
+    "RoundTrip",
     "add_seams_to_shape",
     "classify_face",
     "classify_faces",
@@ -48,6 +50,8 @@ __all__ = [
     "model_size",
     "read_shape",
     "refine_face_mesh",
+    "check_file",
+    "write_checked",
     "tessellate",
     "to_topods",
     "write_shape",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,12 @@ require("OCP", "cad")
 from OCP.BRep import BRep_Builder  # noqa: E402
 from OCP.BRepTools import BRepTools  # noqa: E402
 from OCP.IFSelect import IFSelect_RetDone  # noqa: E402
-from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer  # noqa: E402
+from OCP.STEPControl import (  # noqa: E402
+    STEPControl_AsIs,
+    STEPControl_Controller,
+    STEPControl_Reader,
+    STEPControl_Writer,
+)
 from OCP.TopAbs import TopAbs_FACE  # noqa: E402
 from OCP.TopExp import TopExp  # noqa: E402
 from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Face, TopoDS_Shape  # noqa: E402
@@ -37,6 +42,7 @@ __all__ = [
     "from_topods",
     "faces_of",
     "make_compound",
+    "step_statics",
 ]
 
 STEP_SUFFIXES = (".step", ".stp")
@@ -88,6 +94,47 @@ def quiet_native_output(enabled: bool = True) -> Iterator[None]:
         for fd, copy in saved:
             os.dup2(copy, fd)
             os.close(copy)
+
+
+@contextlib.contextmanager
+def step_statics(options: Mapping[str, int | float | str] | None) -> Iterator[None]:
+    """Set OCCT ``Interface_Static`` values (``write.precision.mode`` ...) meanwhile.
+
+    Integers go through ``SetIVal``, floats through ``SetRVal``, strings through
+    ``SetCVal``; the previous values are put back afterwards.  The statics are
+    process-wide: do not write STEP files from several threads at once.
+    """
+    if not options:
+        yield
+        return
+    from OCP.Interface import Interface_Static
+
+    STEPControl_Controller.Init_s()  # the statics exist only once the controller is set up
+    saved: list[tuple[str, Any]] = []
+    try:
+        for name, value in options.items():
+            if isinstance(value, bool) or not isinstance(value, int | float | str):
+                raise BRepError(f"STEP option {name}: unsupported value {value!r}")
+            if isinstance(value, int):
+                saved.append((name, Interface_Static.IVal_s(name)))
+                ok = Interface_Static.SetIVal_s(name, value)
+            elif isinstance(value, float):
+                saved.append((name, Interface_Static.RVal_s(name)))
+                ok = Interface_Static.SetRVal_s(name, value)
+            else:
+                saved.append((name, Interface_Static.CVal_s(name)))
+                ok = Interface_Static.SetCVal_s(name, value)
+            if not ok:
+                raise BRepError(f"STEP option {name}: OCCT does not accept {value!r}")
+        yield
+    finally:
+        for name, value in reversed(saved):
+            if isinstance(value, int):
+                Interface_Static.SetIVal_s(name, value)
+            elif isinstance(value, float):
+                Interface_Static.SetRVal_s(name, value)
+            else:
+                Interface_Static.SetCVal_s(name, value)
 
 
 def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
@@ -160,7 +207,13 @@ def read_shape(path: str | os.PathLike, *, quiet: bool = True) -> TopoDS_Shape:
     return shape
 
 
-def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> Path:
+def write_shape(
+    shape: Any,
+    path: str | os.PathLike,
+    *,
+    quiet: bool = True,
+    step_options: Mapping[str, int | float | str] | None = None,
+) -> Path:
     """Write a shape to STEP or BREP, chosen by the file's extension.
 
     Parameters
@@ -171,6 +224,9 @@ def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> P
         Target file; ``.step``/``.stp`` or ``.brep``/``.brp``.
     quiet : bool
         Silence the statistics OCCT's STEP writer prints on stdout.
+    step_options : mapping, optional
+        OCCT ``Interface_Static`` settings of the STEP writer for this write only,
+        e.g. ``{"write.precision.mode": 1}`` (see :func:`step_statics`); ignored for BREP.
 
     Returns
     -------
@@ -189,21 +245,30 @@ def write_shape(shape: Any, path: str | os.PathLike, *, quiet: bool = True) -> P
     if not parent.is_dir():
         raise BRepError(f"{path}: the directory {parent} does not exist")
     if kind == "step":
-        writer = STEPControl_Writer()
-        with quiet_native_output(quiet):
-            status = writer.Transfer(shape, STEPControl_AsIs)
+        writer = STEPControl_Writer()  # first: it initialises the STEP statics
+        try:
+            with step_statics(step_options), quiet_native_output(quiet):
+                status = writer.Transfer(shape, STEPControl_AsIs)
+                if status == IFSelect_RetDone:
+                    status = writer.Write(str(path))
+                    if status != IFSelect_RetDone:
+                        raise BRepError(f"{path}: writing the STEP file failed")
+        except BRepError:
+            raise
+        except Exception as exc:  # OCCT exceptions surface as Standard_Failure
+            raise BRepError(f"{path}: writing the STEP file failed ({exc})") from exc
         if status != IFSelect_RetDone:
             raise BRepError(f"{path}: the shape could not be translated to STEP")
-        with quiet_native_output(quiet):
-            status = writer.Write(str(path))
-        if status != IFSelect_RetDone:
-            raise BRepError(f"{path}: writing the STEP file failed")
     else:
         from OCP.TopTools import TopTools_FormatVersion
 
         # without triangulations: the file holds the geometry only (ours are temporary)
         version = TopTools_FormatVersion.TopTools_FormatVersion_VERSION_1
-        if not BRepTools.Write_s(shape, str(path), False, False, version):
+        try:
+            ok = BRepTools.Write_s(shape, str(path), False, False, version)
+        except Exception as exc:
+            raise BRepError(f"{path}: writing the BREP file failed ({exc})") from exc
+        if not ok:
             raise BRepError(f"{path}: writing the BREP file failed")
     return path
 

@@ -123,19 +123,25 @@ def merged_loop_edge(
     return merged
 
 
-def merge_loops(plans, maps, edges, removed: set[int]) -> dict[int, tuple]:
+def merge_loops(plans, maps, edges, removed: set[int], keep: set[int] = frozenset()
+                ) -> dict[int, tuple]:
     """Merge loops made of arcs of one circle whose inner vertices carry nothing else.
 
     Replaces such loops in the plans by one closed edge (added to ``edges``), adds the
     arcs to ``removed`` and returns ``{arc index: (merged index, merged edge)}``.
+    Loops of the faces in ``keep`` stay as they are.
     """
     alias: dict[int, tuple] = {}
     merged: dict[frozenset, TopoDS_Edge] = {}
+    kept = {maps.edges.FindIndex(e) for f in keep if f in plans
+            for loop in plans[f].info.loops for e in loop}
     for plan in plans.values():
         for li, loop in enumerate(plan.info.loops):
             if len(loop) < 2:
                 continue
             idxs = frozenset(maps.edges.FindIndex(e) for e in loop)
+            if idxs & kept:
+                continue
             if idxs not in merged:
                 verts = [v for e in loop for v in (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e))]
                 if not all(maps.vertex_edges(v) <= idxs | removed for v in verts):

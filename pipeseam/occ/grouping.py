@@ -196,13 +196,15 @@ def close_on(fm: FaceMesh, poly: np.ndarray, target: np.ndarray, limit: float) -
     return out
 
 
-def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress):
+def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress,
+                 fixed=()):
     """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
 
     Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
     the module at call time), seeded where its neighbour's seam ended; near-planar
     annuli by :func:`planar_seam`. Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
-    face's method, evidence, group and (on failure) note.
+    face's method, evidence, group and (on failure) note.  ``fixed``: ``(loop key,
+    point)`` seam points already there (a strip region's split edges), preferred as seeds.
     """
     from ..errors import MeshError, SeamError
     from . import pipeline
@@ -215,7 +217,7 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     solo = [i for i in todo if i not in in_group]
     seams: dict[int, list[np.ndarray]] = {}
     points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
-    existing: list[tuple[frozenset, np.ndarray]] = []  # seam points (holes too), in order
+    existing: list[tuple[frozenset, np.ndarray]] = list(fixed)  # seam points (holes too)
     report: list[dict] = []
     t_refine = t_solve = 0.0
     done = 0

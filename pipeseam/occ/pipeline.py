@@ -376,8 +376,11 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)), default=0)
     from .grouping import solve_groups
 
+    from .strips import seam_strip_regions
+
+    strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
     seams, groups_report, t_refine, t_solve, next_id = solve_groups(
-        fms, roles, todo, method, next_id, groups, entries, report_progress)
+        fms, roles, todo, method, next_id, groups, entries, report_progress, fixed)
     written = dict(seams) if mode == "split" else {
         i: p for i, p in seams.items() if roles[i].role == "pipe"}
     timings["tessellation"] = t_tess + t_refine
@@ -445,6 +448,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
         "method": method,
         "note": note,
         "groups": groups_report,
+        "strip_regions": strip_regions,
         "faces": entries,
     }
     return PipelineResult(out, report, timings)

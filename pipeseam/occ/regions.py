@@ -40,14 +40,17 @@ from OCP.TopTools import (  # noqa: E402
     TopTools_MapOfShape,
 )
 
-__all__ = ["Merge", "PIPE_SURFACE_TYPES", "merge_split_surfaces", "spans_full_period"]
+__all__ = ["Merge", "PIPE_SURFACE_TYPES", "expand_report", "merge_split_surfaces", "pipe_surfaces",
+           "spans_full_period"]
 
 _T = GeomAbs_SurfaceType
-#: Surface kinds a pipe surface can have (planes and spheres cannot).
+#: Surface kinds a pipe surface can have (a plane cannot; a sphere zone between two
+#: parallels can, a whole sphere or a cap cannot: see :func:`spans_full_period`).
 PIPE_SURFACE_TYPES = {
     _T.GeomAbs_Cylinder: "cylinder",
     _T.GeomAbs_Cone: "cone",
     _T.GeomAbs_Torus: "torus",
+    _T.GeomAbs_Sphere: "sphere",
     _T.GeomAbs_SurfaceOfRevolution: "revolution",
     _T.GeomAbs_BSplineSurface: "bspline",
     _T.GeomAbs_BezierSurface: "bspline",
@@ -296,3 +299,25 @@ def expand_report(report: dict, merge: Merge, input_returned: bool = False) -> d
     if merge.note:
         report["regions_note"] = merge.note
     return report
+
+
+def pipe_surfaces(shape: TopoDS_Shape) -> list[list[int]]:
+    """The pipe surfaces a person sees in ``shape``, as lists of input face indices.
+
+    The measure of the real-model benchmark, independent of the pipeline's own
+    recognition: faces on one surface merged by a plain
+    ``ShapeUpgrade_UnifySameDomain``, then those merged faces that pass
+    :func:`spans_full_period`.
+    """
+    before = _face_map(shape)
+    usd = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
+    usd.SetSafeInputMode(True)
+    usd.Build()
+    hist, after = usd.History(), _face_map(usd.Shape())
+    groups: dict[int, list[int]] = {}
+    for i in range(1, before.Extent() + 1):
+        f = before.FindKey(i)
+        mods = list(hist.Modified(f)) if hist.IsSupportedType_s(f) else []
+        k = after.FindIndex(mods[0] if mods else f)
+        groups.setdefault(k, []).append(i - 1)
+    return [m for k, m in sorted(groups.items()) if k and spans_full_period(after.FindKey(k))]

@@ -166,9 +166,10 @@ def surface_type_name(face: TopoDS_Face) -> str:
 
 
 def model_size(shape: TopoDS_Shape) -> float:
-    """Bounding-box diagonal of ``shape`` (0.0 for a void box)."""
+    """Bounding-box diagonal of ``shape`` (0.0 for a void box), from its geometry, not
+    from a triangulation it may carry (so it does not depend on earlier meshing)."""
     box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box)
+    BRepBndLib.Add_s(shape, box, False)  # geometry only: the same with or without a mesh
     if box.IsVoid():
         return 0.0
     xmin, ymin, zmin, xmax, ymax, zmax = box.Get()

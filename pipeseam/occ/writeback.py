@@ -133,7 +133,7 @@ def _area(shape: TopoDS_Shape) -> float:
 def default_tolerance(shape: TopoDS_Shape) -> float:
     """Default seam tolerance: 1e-3 of the bounding-box diagonal."""
     box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box)
+    BRepBndLib.Add_s(shape, box, False)  # geometry only: the same with or without a mesh
     if box.IsVoid():
         return 1e-3
     return 1e-3 * float(np.sqrt(box.SquareExtent()))
@@ -360,7 +360,7 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
-def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas):
+def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
@@ -368,7 +368,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas):
     failed: dict[int, str] = {}
     removed = {maps.edges.FindIndex(e) for p in plans.values() for e in (p.info.seam_edges or [])}
     edges = _index_map(shape, TopAbs_EDGE)  # the input's edges, then merged loop edges
-    alias = merge_loops(plans, maps, edges, removed)  # input edge index -> merged edge
+    alias = merge_loops(plans, maps, edges, removed, no_merge)  # input edge -> merged edge
     if alias:  # loops changed: snap the seam ends again
         for plan in plans.values():
             plan.ends = [
@@ -502,11 +502,13 @@ def write_seams(
         input_valid = bool(BRepCheck_Analyzer(shape).IsValid())
     valid = input_valid
     areas: dict[int, float] = {}  # input face areas, measured once over all attempts
+    no_merge: set[int] = set()  # faces whose loops' arcs are not merged into one edge
     free_before: list[int] = []  # counted once, when a combined shape is first invalid
     pending: list[set[int]] = []  # bisection: halves of the faces still to try
     for _ in range(3 * len(seams) + 4):
         try:
-            built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas)
+            built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas,
+                                     no_merge)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
             built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)
@@ -525,6 +527,9 @@ def write_seams(
         if not free_before:
             free_before.append(free_edge_count(shape))
         blamed = culprits(built[0], built[1], maps, planned, free_before[0])
+        if blamed - no_merge:  # first try again with their loops' arcs left unmerged
+            no_merge |= blamed
+            continue
         if blamed:
             for idx in blamed:
                 notes[idx] = ("write-back made the shape invalid around this face (a free or "

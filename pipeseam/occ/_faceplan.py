@@ -327,10 +327,12 @@ def nearest_shift(info: FaceInfo, delta: np.ndarray) -> np.ndarray:
     return shift
 
 
-def _metric(surf: Geom_Surface, uv: np.ndarray) -> float:
+def _metric(surf: Geom_Surface, uv: np.ndarray) -> tuple[float, float]:
+    """``(|S_u|, |S_v|)`` at ``uv``, the smaller kept above 1e-3 of the larger."""
     p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
     surf.D1(float(uv[0]), float(uv[1]), p, du, dv)
-    return max(du.Magnitude(), dv.Magnitude(), 1e-12)
+    big = max(du.Magnitude(), dv.Magnitude(), 1e-12)
+    return max(du.Magnitude(), 1e-3 * big), max(dv.Magnitude(), 1e-3 * big)
 
 
 def fit_cut(
@@ -395,16 +397,72 @@ def fit_cut(
         )
         uv = np.vstack([uv[:1], head_uv, uv[1:-1], tail_uv, uv[-1:]])
         par = np.concatenate([par[:1], head_t, par[1:-1], tail_t, par[-1:]])
-    metric = _metric(info.gsurf, uv[len(uv) // 2])
-    tol2d = 0.25 * tol / metric
-    for _attempt in range(4):
-        curve = fit_pcurve(uv, par, tol2d)
+    # |S_u du + S_v dv| <= sqrt(2) |(|S_u| du, |S_v| dv)|: the fit's tolerance in 3-D terms
+    scale = np.array([_metric(info.gsurf, q) for q in uv])
+    tol2d = np.full(len(uv), 0.25 * tol)
+    on_surface = _surface_points(info.gsurf, uv)
+    mids = 0.5 * (par[1:] + par[:-1])
+    mid_scale = 0.5 * (scale[1:] + scale[:-1])
+    sagitta = _sagitta(uv, mid_scale)
+    why = ""
+    for attempt in range(4):
+        curve = fit_pcurve(uv, par, tol2d, scale)
         f, l_ = curve.FirstParameter(), curve.LastParameter()
+        # the fit's own share of the deviation, in 3-D, at the fitted points: half the
+        # tolerance (the rest is the polyline's distance to the surface), all of it at
+        # last; half-way between them (no wiggles), within the tolerance of the uv chords
+        # beyond their sagitta (in lengths on the surface)
+        mapped = _surface_points(info.gsurf, np.array([uv_of(curve, t) for t in par]))
+        dev = np.linalg.norm(mapped - on_surface, axis=1)
+        between = np.array([uv_of(curve, t) for t in mids])
+        gap = _chord_distance(between, uv, mid_scale) - sagitta
+        if dev.max() > (0.5 if attempt < 3 else 1.0) * tol or gap.max() > tol:
+            worst = max(dev.max(), gap.max())
+            why = f"the seam's pcurve deviates {worst:.3g} from the polyline (tolerance {tol:.3g})"
+            tighten = dev > 0.25 * tol
+            tighten[:-1] |= gap > tol
+            tighten[1:] |= gap > tol
+            tol2d = np.where(tighten, tol2d / 4, tol2d)
+            continue
         ts = np.linspace(f, l_, 203)[1:-1]
         if all(inside(uv_of(curve, t), strict=False) for t in ts):
             return curve, float(l_), uv
-        tol2d /= 4
-    raise WriteBackError("the seam's pcurve leaves the face near a loop")
+        why = "the seam's pcurve leaves the face near a loop"
+        tol2d = tol2d / 4
+    raise WriteBackError(why)
+
+
+def _chord_distance(mid: np.ndarray, pts: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Distance of ``mid[i]`` to the nearest of the chords ``i - 1``, ``i``, ``i + 1`` of
+    ``pts``, coordinates multiplied by ``scale[i]``."""
+    a, ab = pts[:-1], np.diff(pts, axis=0)
+    out = np.full(len(mid), np.inf)
+    for k in (-1, 0, 1):
+        j = np.clip(np.arange(len(mid)) + k, 0, len(ab) - 1)
+        w, c = (mid - a[j]) * scale, ab[j] * scale
+        s = np.einsum("ij,ij->i", w, c) / np.maximum(np.einsum("ij,ij->i", c, c), 1e-300)
+        out = np.minimum(out, np.linalg.norm(w - np.clip(s, 0.0, 1.0)[:, None] * c, axis=1))
+    return out
+
+
+def _sagitta(pts: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Per chord of a polyline, a bound on how far a smooth curve through it bulges out:
+    half the larger second difference at its two ends (a sagitta is about 1/8 of it),
+    coordinates multiplied by ``scale`` (one row per chord)."""
+    out = np.zeros(len(pts) - 1)
+    if len(pts) > 2:
+        second = pts[:-2] - 2 * pts[1:-1] + pts[2:]
+        out[:-1] = np.maximum(out[:-1], np.linalg.norm(second * scale[:-1], axis=1))
+        out[1:] = np.maximum(out[1:], np.linalg.norm(second * scale[1:], axis=1))
+    return 0.5 * out
+
+
+def _surface_points(surf: Geom_Surface, uv: np.ndarray) -> np.ndarray:
+    out = np.empty((len(uv), 3))
+    for i, (u, v) in enumerate(uv):
+        p = surf.Value(float(u), float(v))
+        out[i] = (p.X(), p.Y(), p.Z())
+    return out
 
 
 def _classifier(info: FaceInfo, box):

@@ -10,15 +10,15 @@ import numpy as np
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepLib import BRepLib
+from OCP.Extrema import Extrema_ExtPC
 from OCP.Geom import Geom_Surface
 from OCP.Geom2d import Geom2d_BSplineCurve, Geom2d_Curve, Geom2d_TrimmedCurve
-from OCP.Geom2dAPI import Geom2dAPI_Interpolate, Geom2dAPI_PointsToBSpline
-from OCP.GeomAbs import GeomAbs_C2
-from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
+from OCP.Geom2dAPI import Geom2dAPI_Interpolate
+from OCP.GeomAbs import GeomAbs_BSplineCurve, GeomAbs_C2
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec2d
 from OCP.ShapeAnalysis import ShapeAnalysis_Surface
 from OCP.TColgp import TColgp_Array1OfPnt2d, TColgp_HArray1OfPnt2d
-from OCP.TColStd import TColStd_Array1OfReal, TColStd_HArray1OfReal
+from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_HArray1OfReal
 from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS_Edge, TopoDS_Vertex
@@ -94,17 +94,37 @@ def _arr2d(uv: np.ndarray) -> TColgp_Array1OfPnt2d:
     return arr
 
 
-def fit_pcurve(uv: np.ndarray, params: np.ndarray, tol2d: float) -> Geom2d_BSplineCurve:
+def fit_pcurve(
+    uv: np.ndarray,
+    params: np.ndarray,
+    tol2d: float | np.ndarray,
+    scale: np.ndarray | None = None,
+) -> Geom2d_BSplineCurve:
     """Approximate points in the parameter plane by a B-spline through both end points.
+
+    A least-squares cubic B-spline with simple knots on ``[params[0], params[-1]]``: it
+    starts with a few uniform spans and splits every span that holds a point farther
+    than its tolerance from the curve at the median of its points (if that leaves two
+    points or more on either side, so that no span is left to wiggle between two
+    points), until all points are within tolerance, or :data:`MAX_SPANS` is reached,
+    or no span can be split (then the best fit found is returned). The number of poles
+    therefore follows the shape of the curve and the tolerance, not the number of
+    points, and the cost is linear in the number of points. The end poles are fixed to
+    the end points, so the curve passes through them exactly.
 
     Parameters
     ----------
     uv : (n, 2) ndarray
         The points (n >= 2).
     params : (n,) ndarray
-        Increasing curve parameters of the points (e.g. 3-D chord length).
-    tol2d : float
-        Approximation tolerance in the parameter plane.
+        Non-decreasing curve parameters of the points (e.g. 3-D chord length), with
+        ``params[0] < params[-1]``.
+    tol2d : float or (n,) ndarray
+        Approximation tolerance in the parameter plane, for all points or per point.
+    scale : (n, 2) ndarray, optional
+        Per point, factors of the u and of the v error (e.g. ``|S_u|`` and ``|S_v|``,
+        which make them lengths on the surface): the distance held within ``tol2d``
+        (then in those units) is ``|scale * (curve(t) - uv)|``.
 
     Returns
     -------
@@ -112,6 +132,7 @@ def fit_pcurve(uv: np.ndarray, params: np.ndarray, tol2d: float) -> Geom2d_BSpli
         Its first and last poles are exactly ``uv[0]`` and ``uv[-1]``.
     """
     uv = np.asarray(uv, dtype=float)
+    params = np.asarray(params, dtype=float)
     if len(uv) < 4:
         pts = TColgp_HArray1OfPnt2d(1, len(uv))
         par = TColStd_HArray1OfReal(1, len(uv))
@@ -121,25 +142,143 @@ def fit_pcurve(uv: np.ndarray, params: np.ndarray, tol2d: float) -> Geom2d_BSpli
         interp = Geom2dAPI_Interpolate(pts, par, False, 1e-9)
         interp.Perform()
         curve = interp.Curve()
-    else:
-        par = TColStd_Array1OfReal(1, len(uv))
-        for i, t in enumerate(params):
-            par.SetValue(i + 1, float(t))
-        curve = Geom2dAPI_PointsToBSpline(_arr2d(uv), par, 3, 8, GeomAbs_C2, tol2d).Curve()
-    # move the ends onto the exact points by a correction spread linearly over all poles
-    # (moving only the end poles would put a hook at the ends that can cross the loop)
-    n = curve.NbPoles()
-    p0, p1 = curve.Pole(1), curve.Pole(n)
-    d0 = uv[0] - np.array([p0.X(), p0.Y()])
-    d1 = uv[-1] - np.array([p1.X(), p1.Y()])
-    for i in range(1, n + 1):
-        w = (i - 1) / max(n - 1, 1)
-        p = curve.Pole(i)
-        q = np.array([p.X(), p.Y()]) + (1 - w) * d0 + w * d1
-        curve.SetPole(i, gp_Pnt2d(float(q[0]), float(q[1])))
-    curve.SetPole(1, gp_Pnt2d(float(uv[0, 0]), float(uv[0, 1])))
-    curve.SetPole(n, gp_Pnt2d(float(uv[-1, 0]), float(uv[-1, 1])))
-    return curve
+        n = curve.NbPoles()
+        curve.SetPole(1, gp_Pnt2d(float(uv[0, 0]), float(uv[0, 1])))
+        curve.SetPole(n, gp_Pnt2d(float(uv[-1, 0]), float(uv[-1, 1])))
+        return curve
+    poles, breaks = _lsq_bspline(uv, params, tol2d, scale)
+    return _bspline2d(poles, breaks)
+
+
+MAX_SPANS = 2048
+"""Most knot spans :func:`fit_pcurve` uses (so at most ``MAX_SPANS + 3`` poles)."""
+
+_DEGREE = 3
+
+
+def _lsq_bspline(
+    uv: np.ndarray,
+    params: np.ndarray,
+    tol: float | np.ndarray,
+    scale: np.ndarray | None = None,
+    degree: int = _DEGREE,
+    max_spans: int = MAX_SPANS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares clamped B-spline through the end points, knots refined to a tolerance.
+
+    Returns ``(poles, breaks)``: the ``(len(breaks) + degree - 1, 2)`` poles and the
+    increasing distinct knots (ends of multiplicity ``degree + 1``, inner ones simple).
+    See :func:`fit_pcurve`.
+    """
+    uv = np.asarray(uv, dtype=float)
+    t = np.asarray(params, dtype=float)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (len(t),))
+    scale = np.ones(2) if scale is None else np.asarray(scale, dtype=float)
+    t0, t1 = float(t[0]), float(t[-1])
+    if not t1 > t0:
+        raise ValueError("fit_pcurve needs params[-1] > params[0]")
+    spans = int(min(4, max(1, len(t) - degree)))
+    breaks = np.linspace(t0, t1, spans + 1)
+    best = None
+    for _ in range(64):
+        poles, span, off = _lsq_solve(breaks, t, uv, degree)
+        err = np.linalg.norm(off * scale, axis=1)
+        worst = float(np.max(err - tol))
+        if best is None or worst < best[0]:
+            best = (worst, poles, breaks)
+        if worst <= 0.0:
+            break
+        m = len(breaks) - 1
+        over = np.zeros(m)
+        np.maximum.at(over, span, np.where(err > tol, err - tol, 0.0))
+        # split a span at the median of its points, and only with two points or more on
+        # either side: spans left with one point or none between close knots would let
+        # the curve wiggle there (fitting noise)
+        count = np.bincount(span, minlength=m)
+        split = np.nonzero((over > 0.0) & (count >= 4))[0]
+        mid = np.searchsorted(span, split) + count[split] // 2
+        knots = 0.5 * (t[mid - 1] + t[mid])
+        eps = 1e-12 * (t1 - t0)
+        ok = (knots > breaks[split] + eps) & (knots < breaks[split + 1] - eps)
+        split, knots = split[ok], knots[ok]
+        room = max_spans - m
+        if room <= 0 or not len(split):
+            break
+        if len(split) > room:
+            keep = np.argsort(-over[split], kind="stable")[:room]
+            knots = knots[keep]
+        breaks = np.union1d(breaks, knots)
+    return best[1], best[2]
+
+
+def _basis(breaks: np.ndarray, t: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Non-zero B-spline basis functions at ``t`` (Cox-de Boor, vectorised).
+
+    Returns ``(span, values)``: the knot span of each parameter and the ``degree + 1``
+    basis values there, of the poles ``span .. span + degree``.
+    """
+    p = degree
+    m = len(breaks) - 1
+    knots = np.concatenate([np.full(p, breaks[0]), breaks, np.full(p, breaks[-1])])
+    span = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, m - 1)
+    k = span + p
+    n = len(t)
+    val = np.zeros((n, p + 1))
+    val[:, 0] = 1.0
+    left = np.zeros((n, p + 1))
+    right = np.zeros((n, p + 1))
+    for j in range(1, p + 1):
+        left[:, j] = t - knots[k + 1 - j]
+        right[:, j] = knots[k + j] - t
+        saved = np.zeros(n)
+        for r in range(j):
+            temp = val[:, r] / (right[:, r + 1] + left[:, j - r])
+            val[:, r] = saved + right[:, r + 1] * temp
+            saved = left[:, j - r] * temp
+        val[:, j] = saved
+    return span, val
+
+
+def _lsq_solve(breaks: np.ndarray, t: np.ndarray, uv: np.ndarray, degree: int):
+    """Poles of the least-squares fit on fixed knots, end poles fixed to the end points.
+
+    A tiny penalty on the poles' second differences keeps spans without points (gaps in
+    the data) well posed: their poles continue their neighbours' smoothly.
+
+    Returns ``(poles, span, off)`` with the offset ``curve(t) - uv`` of each point.
+    """
+    from scipy.sparse import csc_matrix, diags
+    from scipy.sparse.linalg import spsolve
+
+    p = degree
+    n = len(t)
+    n_poles = len(breaks) - 1 + p
+    span, val = _basis(breaks, t, p)
+    rows = np.repeat(np.arange(n), p + 1)
+    cols = (span[:, None] + np.arange(p + 1)).ravel()
+    a = csc_matrix((val.ravel(), (rows, cols)), shape=(n, n_poles))
+    d2 = diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n_poles - 2, n_poles), format="csc")
+    ata = (a.T @ a).tocsc()
+    normal = (ata + 1e-8 * float(ata.diagonal().mean()) * (d2.T @ d2)).tocsc()
+    poles = np.zeros((n_poles, 2))
+    poles[0], poles[-1] = uv[0], uv[-1]
+    rhs = a.T @ uv - normal @ poles
+    free = np.arange(1, n_poles - 1)
+    sol = spsolve(normal[free][:, free].tocsc(), rhs[free])
+    poles[free] = np.asarray(sol).reshape(len(free), 2)
+    vals = val[:, :, None] * poles[span[:, None] + np.arange(p + 1)]
+    return poles, span, vals.sum(axis=1) - uv
+
+
+def _bspline2d(poles: np.ndarray, breaks: np.ndarray, degree: int = _DEGREE):
+    """A clamped ``Geom2d_BSplineCurve`` from poles and distinct knots."""
+    arr = _arr2d(poles)
+    knots = TColStd_Array1OfReal(1, len(breaks))
+    mults = TColStd_Array1OfInteger(1, len(breaks))
+    for i, k in enumerate(breaks):
+        knots.SetValue(i + 1, float(k))
+        mults.SetValue(i + 1, degree + 1 if i in (0, len(breaks) - 1) else 1)
+    return Geom2d_BSplineCurve(arr, knots, mults, degree)
 
 
 def translated(c2d: Geom2d_Curve, shift: np.ndarray) -> Geom2d_Curve:
@@ -262,20 +401,42 @@ def settle_tolerance(edge: TopoDS_Edge, tol: float) -> None:
 
 
 def edge_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
-    """Largest distance from the points to the edge's 3-D curve (within its range)."""
+    """Largest distance from the points to the edge's 3-D curve (within its range).
+
+    The closest curve point of each point is searched for between the neighbours of
+    its two nearest samples of the curve (a few per knot span), not on the whole
+    curve, so the cost is linear in the number of points. It never underestimates:
+    every candidate (samples, which include the ends, and extrema) is a curve point.
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not len(pts):
+        return 0.0
     first, last = BRep_Tool.Range_s(edge)
-    loc = TopLoc_Location()
-    curve = BRep_Tool.Curve_s(edge, loc, first, last)
-    trsf = loc.Transformation()
-    adaptor = BRepAdaptor_Curve(edge)
-    p0, p1 = adaptor.Value(first), adaptor.Value(last)
+    adaptor = BRepAdaptor_Curve(edge)  # global coordinates
+    spans = max(1, adaptor.NbIntervals(GeomAbs_C2))
+    if adaptor.GetType() == GeomAbs_BSplineCurve:
+        spans = max(spans, adaptor.NbKnots() - 1)
+    ts = np.linspace(first, last, max(257, 16 * spans + 1))
+    samples = np.array([_xyz(adaptor.Value(float(t))) for t in ts])
+    dist, nearest = cKDTree(samples).query(pts, k=2)
+    ext = Extrema_ExtPC()
     worst = 0.0
-    for p in np.asarray(points, dtype=float):
+    for p, d, near in zip(pts, dist, nearest, strict=True):
+        best = float(d[0])
         gp = gp_Pnt(*map(float, p))
-        best = min(gp.Distance(p0), gp.Distance(p1))
-        local = gp.Transformed(trsf.Inverted())
-        proj = GeomAPI_ProjectPointOnCurve(local, curve, first, last)
-        if proj.NbPoints() > 0:
-            best = min(best, proj.LowerDistance())
+        for j in sorted(set(int(k) for k in near)):
+            lo, hi = ts[max(j - 1, 0)], ts[min(j + 1, len(ts) - 1)]
+            ext.Initialize(adaptor, float(lo), float(hi), 1e-10)
+            ext.Perform(gp)
+            if ext.IsDone():
+                for i in range(1, ext.NbExt() + 1):
+                    if ext.IsMin(i):
+                        best = min(best, float(np.sqrt(ext.SquareDistance(i))))
         worst = max(worst, best)
     return worst
+
+
+def _xyz(p: gp_Pnt) -> tuple[float, float, float]:
+    return p.X(), p.Y(), p.Z()

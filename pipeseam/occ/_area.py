@@ -20,7 +20,7 @@ from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_REVERSED
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape
 
-__all__ = ["face_area", "shape_area"]
+__all__ = ["AreaCheck", "face_area", "shape_area"]
 
 _ANALYTIC = (GeomAbs_Plane, GeomAbs_Cylinder, GeomAbs_Cone, GeomAbs_Sphere, GeomAbs_Torus)
 _X, _W = np.polynomial.legendre.leggauss(8)
@@ -134,3 +134,56 @@ def shape_area(shape: TopoDS_Shape) -> float:
         total += face_area(TopoDS.Face_s(exp.Current()))
         exp.Next()
     return total
+
+
+def _gprop_area(face) -> float:
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(face, props, 1e-9)
+    return props.Mass()
+
+
+class AreaCheck:
+    """Whether a write-back kept a shape's area, and which seamed faces did not.
+
+    Only the faces the write-back replaced are measured (the others are the same
+    objects): ``BRepGProp`` first; the faces whose change exceeds a tenth of the budget
+    are measured again accurately (:func:`face_area`).  Input areas are kept across
+    calls, so a write-back that is retried is measured cheaply.
+
+    Parameters
+    ----------
+    input_faces : list of TopoDS_Face
+        The input's faces, in index order.
+    total : float
+        The model's area (the scale of ``rel``).
+    rel : float
+        Allowed change of the total area, relative to ``total``.
+    """
+
+    def __init__(self, input_faces: list, total: float, rel: float = 1e-6):
+        self.faces, self.budget = input_faces, rel * max(abs(total), 1e-300)
+        self._fast: dict[int, float] = {}
+        self._accurate: dict[int, float] = {}
+
+    def check(self, output_faces: list, results) -> tuple[bool, dict[int, float]]:
+        """``(ok, {input face: |change|})`` for a write-back's per-face ``results``
+        (``index``, ``output_faces``); the dict names the faces whose area changed by
+        more than a tenth of the budget."""
+        change: dict[int, float] = {}
+        replaced: dict[int, list] = {}
+        for fr in results:
+            new = [output_faces[k] for k in fr.output_faces]
+            if len(new) == 1 and new[0].IsSame(self.faces[fr.index]):
+                continue
+            replaced[fr.index] = new
+            a0 = self._fast.setdefault(fr.index, _gprop_area(self.faces[fr.index]))
+            change[fr.index] = sum(_gprop_area(f) for f in new) - a0
+        if abs(sum(change.values())) <= self.budget and \
+                all(abs(d) <= 0.1 * self.budget for d in change.values()):
+            return True, {}
+        for i, d in change.items():
+            if abs(d) > 0.1 * self.budget:
+                a0 = self._accurate.setdefault(i, face_area(self.faces[i]))
+                change[i] = sum(face_area(f) for f in replaced[i]) - a0
+        blamed = {i: abs(d) for i, d in change.items() if abs(d) > 0.1 * self.budget}
+        return not blamed and abs(sum(change.values())) <= self.budget, blamed

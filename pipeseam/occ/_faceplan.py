@@ -180,29 +180,37 @@ def _seam_chain(edges: list[TopoDS_Edge], seam_pos: list[int]):
                 )
             chain.append(TopoDS.Edge_s(edges[i]))
     start = next(k for k in range(n) if k in rep and (k + 1) % n not in rep)
-    runs: list[list[TopoDS_Edge]] = []
+    # runs of non-seam edges, each with the seam uses before and after it
+    runs: list[tuple[list[TopoDS_Edge], int, int]] = []
     cur: list[TopoDS_Edge] = []
+    before = start
     for s in range(1, n + 1):
         k = (start + s) % n
         if k in rep:
             if cur:
-                runs.append(cur)
-            cur = []
+                runs.append((cur, before, k))
+            cur, before = [], k
         else:
             cur.append(edges[k])
     if cur:
-        runs.append(cur)
+        runs.append((cur, before, start))
 
     def ends(run):
         return TopExp.FirstVertex_s(run[0], True), TopExp.LastVertex_s(run[-1], True)
 
-    loops = [r for r in runs if ends(r)[0].IsSame(ends(r)[1])]
-    arcs = [r for r in runs if not ends(r)[0].IsSame(ends(r)[1])]
+    def closed(run):
+        return ends(run)[0].IsSame(ends(run)[1])
+
+    # an end loop lies between the two uses of one seam edge (up the seam, round, back);
+    # a closed run between two different seam edges is a hole touching the seam at a vertex
+    loops = [r for r, a, b in runs if closed(r) and edges[a].IsSame(edges[b])]
+    touching = [r for r, a, b in runs if closed(r) and not edges[a].IsSame(edges[b])]
+    arcs = [r for r, _, _ in runs if not closed(r)]
     if len(loops) != 2:
         raise WriteBackError(
             f"face has a wire with {len(seam_pos)} repeated edges; not a pipe annulus"
         )
-    holes = []
+    holes = list(touching)
     while arcs:
         hole = arcs.pop(0)
         while not ends(hole)[1].IsSame(ends(hole)[0]):

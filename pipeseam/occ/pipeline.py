@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MeshError, SeamError, require
+from ._area import AreaCheck
 from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
@@ -74,23 +75,6 @@ def _area(shape, exact: bool = True) -> float:
     return props.Mass()
 
 
-def _area_culprits(shape, wr, limit: float) -> dict[int, float]:
-    """Seamed faces whose area (accurate, :func:`pipeseam.occ._area.face_area`) changed
-    by more than ``limit``: ``{input face: |change|}``."""
-    from ._area import face_area
-
-    fin, fout = faces_of(shape), faces_of(wr.shape)
-    out = {}
-    for fr in wr.faces:
-        new = [fout[k] for k in fr.output_faces]
-        if len(new) == 1 and new[0].IsSame(fin[fr.index]):
-            continue
-        d = abs(sum(face_area(f) for f in new) - face_area(fin[fr.index]))
-        if d > limit:
-            out[fr.index] = d
-    return out
-
-
 def _same_area(a: object, b: object, rel: float = 1e-6,
                scale: float | None = None) -> tuple[bool, float, float]:
     """Whether two shapes have the same total area to ``rel`` (of ``scale``, default
@@ -112,22 +96,6 @@ def _same_area(a: object, b: object, rel: float = 1e-6,
         a0, a1 = float(shape_area(a)), float(shape_area(b))
         return abs(a1 - a0) <= rel * scale, a0, a1
     return False, a0, a1
-
-
-def _changed_faces(shape, out, results) -> tuple[object, object]:
-    """Compounds of the input faces the write-back replaced and of their output faces
-    (the faces it kept are the same objects, so only these can change the area)."""
-    from .io import make_compound
-
-    fin, fout = faces_of(shape), faces_of(out)
-    a, b = [], []
-    for fr in results:
-        new = [fout[k] for k in fr.output_faces]
-        if len(new) == 1 and new[0].IsSame(fin[fr.index]):
-            continue
-        a.append(fin[fr.index])
-        b.extend(new)
-    return make_compound(a), make_compound(b)
 
 
 def _is_valid(shape) -> bool:
@@ -375,7 +343,6 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
             entries[i]["note"] = "pipe face not selected (faces=...)"
     next_id = 1 + max((int(fm.node_global.max()) for fm in fms if len(fm.node_global)), default=0)
     from .grouping import solve_groups
-
     from .strips import seam_strip_regions
 
     strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
@@ -397,14 +364,28 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
                            tolerance, input_valid)
         seams.update(written)
         area_notes: dict[int, str] = {}
-        for _ in range(3 if not _same_area(*_changed_faces(shape, wr.shape, wr.faces),
-                                           scale=total)[0] else 0):  # faces whose area changed are kept unchanged, the rest written
-            blamed = _area_culprits(shape, wr, 1e-7 * total)
-            if not blamed:
+        resolved: set[int] = set()
+        areas = AreaCheck(faces_of(shape), total)
+        for _ in range(3):  # faces whose area changed are kept unchanged, the rest written
+            area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
+            if area_ok or not blamed:
                 break
-            for i, d in blamed.items():
-                written.pop(i, None)
+            for i, d in blamed.items():  # solved again from another start, then left out
                 area_notes[i] = f"its area changed by {d:.3g} ({d / total:.2g} of the model's)"
+                if i in resolved or roles[i].role != "pipe":
+                    written.pop(i, None)
+                    continue
+                resolved.add(i)
+                try:
+                    written[i], used, ev, _ = _solve_face(fms[i], roles[i], method, next_id,
+                                                          None, 0.625)
+                except (MeshError, SeamError, RefineError, ValueError):
+                    written.pop(i, None)
+                    continue
+                ev.pop("_t_refine", None)
+                ev["retry"] = f"solved again from another start after: {area_notes.pop(i)}"
+                entries[i]["method"], entries[i]["evidence"]["mesh"] = used, ev
+                seams[i] = written[i]
             wr = write_seams(shape, written, mode=mode, tolerance=tolerance,
                              input_valid=input_valid)
         for fr in wr.faces:
@@ -420,9 +401,10 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
                     entry["note"] = f"kept unchanged: {fr.note}"
             entry["output_faces"] = list(fr.output_faces)
         out, valid = wr.shape, bool(wr.valid)
-        area_ok, a0, a1 = _same_area(*_changed_faces(shape, out, wr.faces), scale=total)
+        area_ok, blamed = areas.check(faces_of(out), wr.faces)
         if not (valid and area_ok):
-            why = "not valid" if not valid else f"area changed from {a0:.9g} to {a1:.9g}"
+            why = "not valid" if not valid else \
+                f"area changed (faces {sorted(blamed)} by {sum(blamed.values()):.3g})"
             note = f"the seamed shape was {why}; the input shape is returned unchanged"
             out, valid = shape, input_valid
             for entry in entries:

@@ -44,7 +44,6 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
-from ._validity import culprits, free_edge_count, valid_after_repair
 from ._faceplan import (
     WriteBackError,
     analyse_face,
@@ -68,6 +67,7 @@ from ._topology import (
     rebuild_face_edges,
     rebuild_shape,
 )
+from ._validity import culprits, free_edge_count, valid_after_repair
 
 __all__ = [
     "FaceWriteResult",
@@ -124,9 +124,11 @@ def _index_map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
     return m
 
 
-def _area(shape: TopoDS_Shape) -> float:
+def _area(face: TopoDS_Shape) -> float:
+    """A face's area for the write-back's 1e-4 guard (BRepGProp, adaptive: its plain
+    Gauss rule is off by more than that on cylinders with holes)."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(shape, props, 1e-9)
+    BRepGProp.SurfaceProperties_s(face, props, 1e-9)
     return props.Mass()
 
 

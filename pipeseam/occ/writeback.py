@@ -279,7 +279,30 @@ def _point(reg: Registry, key: tuple) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()])
 
 
-def _fit_cuts(plan: Plan, reg: Registry, tol: float):
+def _loop_point_at_u(info, loop: list[TopoDS_Edge], target: np.ndarray, k: int
+                     ) -> tuple[int, float] | None:
+    """Where the loop crosses the isoline through ``target`` (parameter ``k`` fixed):
+    ``(edge position, edge parameter)`` of the crossing nearest ``target``."""
+    best = None
+    for pos, edge in enumerate(loop):
+        f, l_ = BRep_Tool.Range_s(edge, info.face)
+        ts = np.linspace(f, l_, 65)
+        uv = np.array([loop_uv(info, edge, t, target) for t in ts])
+        d = uv[:, k] - target[k]
+        for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) <= 0):
+            w = d[i] / (d[i] - d[i + 1]) if d[i] != d[i + 1] else 0.0
+            t = ts[i] + w * (ts[i + 1] - ts[i])
+            other = uv[i, 1 - k] + w * (uv[i + 1, 1 - k] - uv[i, 1 - k])
+            gap = abs(other - target[1 - k])
+            if best is None or gap < best[0]:
+                best = (gap, pos, float(t))
+    return None if best is None else best[1:]
+
+
+def _fit_cuts(plan: Plan, reg: Registry, tol: float, iso_extra: bool = False):
+    """Fit the plan's cuts; ``iso_extra``: the extra cut of split mode ends where each
+    loop crosses the seam's isoline moved by the offset (not half-way round the loop by
+    length), for loops whose parameter along the period is far from uniform."""
     info = plan.info
     loops = info.loops + info.holes
     for cut in plan.cuts:
@@ -325,6 +348,15 @@ def _fit_cuts(plan: Plan, reg: Registry, tol: float):
             if info.periodic:
                 frac = _extra_offset(info, base.curve, set(base.holes))
             cut.keys = _extra_cut_keys(plan, reg, frac) if info.periodic else None
+            if iso_extra and info.periodic:
+                k = int(np.argmax(np.abs(info.period)))
+                ends = (base.curve.FirstParameter(), base.curve.LastParameter())
+                hits = [_loop_point_at_u(info, info.loops[side],
+                                         uv_of(base.curve, ends[side]) + frac * info.period, k)
+                        for side in (0, 1)]
+                if all(hits):
+                    cut.keys = tuple(reg.add(info.loops[side][h[0]], h[1])
+                                     for side, h in enumerate(hits))
             if cut.keys is None:  # a non-periodic face: half-way round each loop
                 keys = []
                 for side in (0, 1):
@@ -362,7 +394,8 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
-def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge):
+def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge,
+             iso_extra=frozenset()):
     """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
@@ -384,7 +417,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
     _register_cuts(plans, reg, mode, tol)
     for plan in plans.values():
         try:
-            _fit_cuts(plan, reg, tol)
+            _fit_cuts(plan, reg, tol, plan.index in iso_extra)
         except _errors() as exc:
             failed[plan.index] = f"seam fit failed: {_why(exc)}"
     if failed:
@@ -505,17 +538,23 @@ def write_seams(
     valid = input_valid
     areas: dict[int, float] = {}  # input face areas, measured once over all attempts
     no_merge: set[int] = set()  # faces whose loops' arcs are not merged into one edge
+    iso_extra: set[int] = set()  # faces whose extra cut ends on the isoline crossings
     free_before: list[int] = []  # counted once, when a combined shape is first invalid
     pending: list[set[int]] = []  # bisection: halves of the faces still to try
     for _ in range(3 * len(seams) + 4):
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas,
-                                     no_merge)
+                                     no_merge, iso_extra)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
             built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)
             break
         if built is None:
+            again = {i for i, why in failed.items() if mode == "split" and i not in iso_extra
+                     and why.startswith(("write-back failed", "seam fit failed"))}
+            if again:  # once more with the extra cut on the isoline crossings
+                iso_extra |= again
+                continue
             notes.update(failed)
             excluded |= set(failed)
             continue

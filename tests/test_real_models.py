@@ -5,8 +5,8 @@ What is asserted, per model and over all nine:
   surface merged, then those spanning a full period in one direction with two loops;
   :func:`pipeseam.occ.regions.pipe_surfaces`, independent of the pipeline's recognition);
 - every pipe surface left unseamed has a note that says why;
-- the written STEP re-reads valid, with the same number of faces, and its area is the
-  input's own OCCT round trip's to 1e-6.
+- the written STEP re-reads valid, with the same number of faces, and its area is no
+  farther from the input's than the input's own OCCT STEP round trip, to 1e-6.
 """
 
 from __future__ import annotations
@@ -120,5 +120,8 @@ def test_written_step_rereads_valid_with_same_faces_and_area(name, mode, tmp_pat
     back, valid = _roundtrip(res.shape, tmp_path / "seamed.step")
     assert valid, f"{name} ({mode}): the written STEP re-reads invalid"
     assert len(faces_of(back)) == len(faces_of(res.shape))
-    a0, a1 = _area(plain), _area(back)
-    assert abs(a1 - a0) <= 1e-6 * a0, (a0, a1)
+    # no farther from the input's area than OCCT's own round trip of the input, to 1e-6
+    # (on ec_exhaust the plain round trip moves 4 B-spline faces by 4e-6 of the total; the
+    # checked write heals that, so the seamed file is closer to the input than it)
+    a_in, a_plain, a_out = _area(_input(name)), _area(plain), _area(back)
+    assert abs(a_out - a_in) <= abs(a_plain - a_in) + 1e-6 * a_in, (a_in, a_plain, a_out)

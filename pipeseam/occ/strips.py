@@ -126,8 +126,6 @@ def find_strip_regions(fms: list[FaceMesh], roles: list[FaceRole], model_size: f
     -------
     list of StripRegion
     """
-    from ..mesh_topology import validate_mesh
-
     cand = {k for k, r in enumerate(roles) if r.role == "other" and not fms[k].is_empty}
     enodes = {k: _edge_nodes(fms[k]) for k in cand}
     by_edge: dict[int, list[int]] = {}
@@ -158,22 +156,11 @@ def find_strip_regions(fms: list[FaceMesh], roles: list[FaceRole], model_size: f
         comps.setdefault(find(k), []).append(k)
     regions = []
     for members in comps.values():
-        if len(members) < 2:
+        tube = _tube(fms, members, model_size) if len(members) >= 2 else None
+        if tube is None:
             continue
-        V, F, gid = _union(fms, members)
-        try:
-            _, _, topo = validate_mesh(V, F, max_loops=None)
-        except MeshError:
-            continue
-        if len(topo.loops) != 2:
-            continue
-        mesh = FaceMesh(index=-1, face=None, surface_type="strips", vertices=V, faces=F,
-                        uv=np.zeros((len(V), 2)), native_seam_edges=[], node_global=gid,
-                        loops=[LoopInfo(np.asarray(lp), [], []) for lp in topo.loops])
-        role = classify_face(mesh, model_size)
-        if role.role != "pipe":
-            continue
-        pos = {int(g): i for i, g in enumerate(gid)}
+        mesh, topo, role = tube
+        pos = {int(g): i for i, g in enumerate(mesh.node_global)}
         loop_of = {int(n): li for li, lp in enumerate(topo.loops) for n in lp}
         splits = {}
         for e, ks in by_edge.items():
@@ -184,16 +171,46 @@ def find_strip_regions(fms: list[FaceMesh], roles: list[FaceRole], model_size: f
                 if ends == {0, 1}:
                     splits[e] = nodes
         regions.append(StripRegion(members, mesh, splits, role))
-    if notes is not None:
+    if notes is not None and kinks:  # faces that would form a tube but for kinks: say so
+        for a in list(parent):
+            parent[a] = a
+        for ks in by_edge.values():
+            if len(ks) == 2:
+                parent[find(ks[0])] = find(ks[1])
+        whole: dict[int, list[int]] = {}
+        for k in sorted(cand):
+            whole.setdefault(find(k), []).append(k)
         in_region = {k for r in regions for k in r.faces}
-        for r in regions:
-            for k in r.faces:
-                for other, e, kink in kinks.get(k, []):
-                    if other not in in_region:
-                        notes[other] = (f"not a pipe: beside the strips of a pipe region (faces "
-                                        f"{r.faces}) but its edge {e} to face {k} has a "
-                                        f"{kink:.1f} deg kink: treated as a separate face")
+        for members in whole.values():
+            bent = [(k, o, e, d) for k in members for o, e, d in kinks.get(k, [])]
+            if not bent or set(members) <= in_region or _tube(fms, members, model_size) is None:
+                continue
+            worst = max(d for *_, d in bent)
+            for k in set(members) - in_region:
+                notes[k] = (f"not a pipe: one of the faces {members} that together form a tube, "
+                            f"but they meet at kinks (up to {worst:.1f} deg, edges "
+                            f"{sorted({e for _, _, e, _ in bent})}): not tangent-continuous, "
+                            "so each is treated as a separate face")
     return regions
+
+
+def _tube(fms: list[FaceMesh], members: list[int], model_size: float):
+    """``(mesh, topology, role)`` of the faces' union when it is a 2-loop annulus that
+    passes the tube test, else None."""
+    from ..mesh_topology import validate_mesh
+
+    V, F, gid = _union(fms, members)
+    try:
+        _, _, topo = validate_mesh(V, F, max_loops=None)
+    except MeshError:
+        return None
+    if len(topo.loops) != 2:
+        return None
+    mesh = FaceMesh(index=-1, face=None, surface_type="strips", vertices=V, faces=F,
+                    uv=np.zeros((len(V), 2)), native_seam_edges=[], node_global=gid,
+                    loops=[LoopInfo(np.asarray(lp), [], []) for lp in topo.loops])
+    role = classify_face(mesh, model_size)
+    return (mesh, topo, role) if role.role == "pipe" else None
 
 
 def measure_split_edges(region: StripRegion, method: str = "continuous") -> dict[int, float]:

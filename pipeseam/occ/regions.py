@@ -40,8 +40,8 @@ from OCP.TopTools import (  # noqa: E402
     TopTools_MapOfShape,
 )
 
-__all__ = ["Merge", "PIPE_SURFACE_TYPES", "expand_report", "merge_split_surfaces", "pipe_surfaces",
-           "spans_full_period"]
+__all__ = ["Merge", "PIPE_SURFACE_TYPES", "expand_report", "merge_same_surface",
+           "merge_split_surfaces", "pipe_surfaces", "spans_full_period"]
 
 _T = GeomAbs_SurfaceType
 #: Surface kinds a pipe surface can have (a plane cannot; a sphere zone between two
@@ -139,6 +139,31 @@ def _compound(shapes) -> TopoDS_Compound:
 
 def merge_split_surfaces(shape: TopoDS_Shape, area_check=None,
                          input_valid: bool | None = None) -> Merge:
+    """Merge the faces of ``shape`` that lie on one non-planar surface, then the B-spline
+    strips that are exact segments of one periodic surface
+    (:func:`pipeseam.occ.bspline_merge.merge_bspline_strips`: each half of a swept tube
+    on its own B-spline surface, as other CAD systems write them).
+
+    Parameters and result: as :func:`merge_same_surface`.
+    """
+    from .bspline_merge import merge_bspline_strips
+
+    m = merge_same_surface(shape, area_check, input_valid)
+    try:
+        b = merge_bspline_strips(m.shape, input_valid=input_valid if not m.merged else None)
+    except Exception:  # noqa: BLE001 - an OCCT failure there must not lose the model
+        return m
+    if all(len(x) <= 1 for x in b.members):
+        return m
+    region_of = [b.region_of[k] for k in m.region_of]
+    members: list[list[int]] = [[] for _ in b.members]
+    for i, k in enumerate(region_of):
+        members[k].append(i)
+    return Merge(b.shape, region_of, members, m.note)
+
+
+def merge_same_surface(shape: TopoDS_Shape, area_check=None,
+                       input_valid: bool | None = None) -> Merge:
     """Merge the faces of ``shape`` that lie on one non-planar surface.
 
     Parameters

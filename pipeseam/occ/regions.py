@@ -24,7 +24,7 @@ from ..errors import require
 
 require("OCP", "cad")
 
-from OCP.BRep import BRep_Builder, BRep_Tool  # noqa: E402
+from OCP.BRep import BRep_Tool  # noqa: E402
 from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
 from OCP.BRepCheck import BRepCheck_Analyzer  # noqa: E402
 from OCP.BRepTools import BRepTools  # noqa: E402
@@ -33,12 +33,14 @@ from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain  # noqa: E402
 from OCP.Standard import Standard_Failure  # noqa: E402
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE  # noqa: E402
 from OCP.TopExp import TopExp, TopExp_Explorer  # noqa: E402
-from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape  # noqa: E402
+from OCP.TopoDS import TopoDS, TopoDS_Shape  # noqa: E402
 from OCP.TopTools import (  # noqa: E402
     TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,
     TopTools_MapOfShape,
 )
+
+from .io import make_compound  # noqa: E402
 
 __all__ = ["Merge", "PIPE_SURFACE_TYPES", "expand_report", "merge_same_surface",
            "merge_split_surfaces", "pipe_surfaces", "spans_full_period"]
@@ -128,15 +130,6 @@ def _add_shared_edges(keep: TopTools_MapOfShape, faces: list) -> None:
                 seen.Add(e)
 
 
-def _compound(shapes) -> TopoDS_Compound:
-    comp = TopoDS_Compound()
-    builder = BRep_Builder()
-    builder.MakeCompound(comp)
-    for s in shapes:
-        builder.Add(comp, s)
-    return comp
-
-
 def merge_split_surfaces(shape: TopoDS_Shape, area_check=None,
                          input_valid: bool | None = None) -> Merge:
     """Merge the faces of ``shape`` that lie on one non-planar surface, then the B-spline
@@ -224,8 +217,8 @@ def merge_same_surface(shape: TopoDS_Shape, area_check=None,
     if input_valid and not BRepCheck_Analyzer(merged).IsValid():
         return _identity(shape, n, "merging faces on one surface gave an invalid shape")
     joined = [k for k, m in enumerate(members) if len(m) > 1]
-    old_faces = _compound(before.FindKey(i + 1) for k in joined for i in members[k])
-    new_faces = _compound(after.FindKey(k + 1) for k in joined)
+    old_faces = make_compound([before.FindKey(i + 1) for k in joined for i in members[k]])
+    new_faces = make_compound([after.FindKey(k + 1) for k in joined])
     if area_check is not None and not area_check(old_faces, new_faces):
         return _identity(shape, n, "merging faces on one surface changed the area")
     return Merge(merged, region_of, members)

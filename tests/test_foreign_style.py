@@ -89,13 +89,6 @@ _MERGED_BSPLINE = ("after the B-spline halves are merged back into one periodic 
                    "near one loop (min angle ~4 deg against ~29 on the original) and the "
                    "seam drifts up to ~9 deg")
 KNOWN = {
-    ("spread", "rmf_sweep_ellipse", "rotated", None):
-        "elliptic sweep with its native seam rotated: from some start angles the seam "
-        "drifts 6-10 deg (seed 0; 0.3 deg with seed 2); the core on analytic elliptic "
-        "pipes stays under 1 deg, so the B-rep refinement is suspected",
-    **{("spread", n, "split", None): _MERGED_BSPLINE
-       for n in ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline",
-                 "rmf_sweep_ellipse")},
     ("area", "rmf_sweep_ellipse", "split", "seam"):
         "seam mode on the merged elliptic B-spline face: the accurate area of the seamed "
         "face differs by 2.9e-6 of the face while BRepGProp sees none, so the "
@@ -110,7 +103,10 @@ def _known(request, test, name, kind, mode):
 
 
 def _ids(cases):
-    return [pytest.param(*c, id="-".join(c)) for c in cases]
+    """Params named by their values; a fixture's cases share one xdist worker
+    (``--dist loadgroup``), where its variants are built and seamed once (cached)."""
+    return [pytest.param(*c, id="-".join(c), marks=pytest.mark.xdist_group(f"foreign-{c[0]}"))
+            for c in cases]
 
 
 GEN_CASES = _ids([(n, k) for n in ALL for k in (*KINDS, "both")])

@@ -27,6 +27,9 @@ from pipeseam.occ.regions import pipe_surfaces  # noqa: E402
 DATA = Path(__file__).parent / "data" / "real"
 MODELS = sorted(p.stem for p in DATA.glob("*.step"))
 MODES = ("split", "seam")
+#: the whole module on one xdist worker (``-n 2 --dist loadgroup``), so each model is
+#: seamed once per mode (the runs are cached) while the other worker runs the rest
+pytestmark = pytest.mark.xdist_group("real_models")
 
 
 def test_the_nine_models_are_here():

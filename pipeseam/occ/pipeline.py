@@ -221,41 +221,48 @@ def _solve_face(
 
 
 def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance,
-                  input_valid=None):
-    """Faces whose write-back failed: solve them again from another start (3/8 of a turn
-    further round the loop, not chained to a neighbour) and write again; keep the new
-    result if more faces are seamed and it is valid.  ``seams`` is updated in place."""
+                  input_valid, blamed, areas):
+    """Faces whose write-back failed, or whose area changed (``blamed``): solve them again
+    from another start (3/8 of a turn further round the loop, not chained to a
+    neighbour) and write all again; keep the new result if it is valid and more faces
+    are seamed with their area kept.  ``seams`` is updated in place then.  Returns the
+    write result kept and its area culprits."""
     from .writeback import write_seams
 
-    failed = [fr for fr in wr.faces
-              if fr.index in seams and not fr.ok and roles[fr.index].role == "pipe"]
+    failed = {fr.index: fr.note for fr in wr.faces
+              if fr.index in seams and not fr.ok and roles[fr.index].role == "pipe"}
+    failed.update({i: f"its area changed by {d:.3g}" for i, d in blamed.items()
+                   if i in seams and roles[i].role == "pipe"})
     if not failed:
-        return wr
+        return wr, blamed
     retry = dict(seams)
     redone = {}
-    for fr in failed:
-        i = fr.index
+    for i, why in failed.items():
         try:
             polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id, None, 0.625)
         except (MeshError, SeamError, RefineError, ValueError):
             continue
         ev.pop("_t_refine", None)
-        ev["retry"] = f"solved again from another start after: {fr.note}"
+        ev["retry"] = f"solved again from another start after: {why}"
         retry[i], redone[i] = polys, (used, ev)
     if not redone:
-        return wr
+        return wr, blamed
     wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance, input_valid=input_valid)
+    _, blamed2 = areas.check(faces_of(wr2.shape), wr2.faces)
 
-    def n_ok(w) -> int:
-        return sum(f.ok for f in w.faces if f.index in seams)
+    def score(w, bad) -> int:
+        return sum(f.ok and f.index not in bad for f in w.faces if f.index in seams)
 
-    if not (wr2.valid and n_ok(wr2) > n_ok(wr)):
-        return wr
+    if not (wr2.valid and score(wr2, blamed2) > score(wr, blamed)):
+        for i, (_, ev) in redone.items():
+            entries[i]["evidence"].setdefault("mesh", {})["retry"] = \
+                f"{ev['retry']}: no better, the first solution kept"
+        return wr, blamed
     seams.update(retry)
     for i, (used, ev) in redone.items():
         entries[i]["method"] = used
         entries[i]["evidence"]["mesh"] = ev
-    return wr2
+    return wr2, blamed2
 
 
 def run_pipeline(
@@ -360,34 +367,23 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
         entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
     if written:
         wr = write_seams(shape, written, mode=mode, tolerance=tolerance, input_valid=input_valid)
-        wr = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id, mode,
-                           tolerance, input_valid)
+        areas = AreaCheck(faces_of(shape), total)
+        area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
+        # one more round for the faces whose write failed or whose area changed: solved
+        # again from another start, all written at once; then what still fails is dropped
+        wr, blamed = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id,
+                                   mode, tolerance, input_valid, blamed, areas)
         seams.update(written)
         area_notes: dict[int, str] = {}
-        resolved: set[int] = set()
-        areas = AreaCheck(faces_of(shape), total)
-        for _ in range(3):  # faces whose area changed are kept unchanged, the rest written
-            area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
-            if area_ok or not blamed:
+        for _ in range(2):  # faces whose area changed are kept unchanged, the rest written
+            if not blamed:
                 break
-            for i, d in blamed.items():  # solved again from another start, then left out
+            for i, d in blamed.items():
                 area_notes[i] = f"its area changed by {d:.3g} ({d / total:.2g} of the model's)"
-                if i in resolved or roles[i].role != "pipe":
-                    written.pop(i, None)
-                    continue
-                resolved.add(i)
-                try:
-                    written[i], used, ev, _ = _solve_face(fms[i], roles[i], method, next_id,
-                                                          None, 0.625)
-                except (MeshError, SeamError, RefineError, ValueError):
-                    written.pop(i, None)
-                    continue
-                ev.pop("_t_refine", None)
-                ev["retry"] = f"solved again from another start after: {area_notes.pop(i)}"
-                entries[i]["method"], entries[i]["evidence"]["mesh"] = used, ev
-                seams[i] = written[i]
+                written.pop(i, None)
             wr = write_seams(shape, written, mode=mode, tolerance=tolerance,
                              input_valid=input_valid)
+            _, blamed = areas.check(faces_of(wr.shape), wr.faces)
         for fr in wr.faces:
             entry = entries[fr.index]
             if fr.index in area_notes:

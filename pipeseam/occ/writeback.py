@@ -491,6 +491,25 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
     return (new_shape, replace, plans), {}
 
 
+def _breakers(faces: list[int], valid_with) -> set[int]:
+    """The faces whose seams make the shape invalid, by bisection: ``valid_with(subset)``
+    tells whether the shape is valid with ``subset`` seamed.  Groups found valid are
+    kept seamed while the rest is searched; a single face that is not is a breaker."""
+    good: set[int] = set()
+    bad: set[int] = set()
+    queue = [faces]
+    while queue:
+        group = queue.pop()
+        if valid_with(good | set(group)):
+            good |= set(group)
+        elif len(group) == 1:
+            bad |= set(group)
+        else:
+            mid = len(group) // 2
+            queue += [group[mid:], group[:mid]]  # the first half is tried first
+    return bad
+
+
 def write_seams(
     shape: TopoDS_Shape,
     seams: dict[int, list[np.ndarray]],
@@ -540,7 +559,20 @@ def write_seams(
     no_merge: set[int] = set()  # faces whose loops' arcs are not merged into one edge
     iso_extra: set[int] = set()  # faces whose extra cut ends on the isoline crossings
     free_before: list[int] = []  # counted once, when a combined shape is first invalid
-    pending: list[set[int]] = []  # bisection: halves of the faces still to try
+
+    def valid_with(subset: set[int], planned: set[int]) -> bool:
+        """Whether the shape is valid with only ``subset`` of the ``planned`` faces seamed
+        (faces that fail on their own on the way are noted and left out)."""
+        while True:
+            trial, bad = _attempt(shape, maps, seams, mode, tol, excluded | (planned - subset),
+                                  notes, areas, no_merge, iso_extra)
+            if trial is None:
+                notes.update(bad)
+                excluded.update(bad)
+                subset = subset - set(bad)
+                continue
+            return not trial[1] or bool(BRepCheck_Analyzer(trial[0]).IsValid())
+
     for _ in range(3 * len(seams) + 4):
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas,
@@ -560,10 +592,7 @@ def write_seams(
             continue
         valid = bool(BRepCheck_Analyzer(built[0]).IsValid()) if built[1] else input_valid
         if not input_valid or valid:
-            if not pending:
-                break
-            excluded -= pending.pop()  # the half left out: try it (a half that fails is split)
-            continue
+            break
         planned = set(built[2])
         if not free_before:
             free_before.append(free_edge_count(shape))
@@ -582,10 +611,11 @@ def write_seams(
             notes[idx] = "write-back made the shape invalid; face kept unchanged"
             excluded.add(idx)
             continue
-        order = sorted(planned)  # nothing local to blame: leave half out, try the rest
-        half = set(order[len(order) // 2:])
-        excluded |= half
-        pending.append(half)
+        # nothing local to blame: bisect for the faces whose seams break the shape
+        for idx in _breakers(sorted(planned), lambda sub, p=planned: valid_with(sub, p)):
+            notes[idx] = ("write-back made the shape invalid (found by bisection); face kept "
+                          "unchanged")
+            excluded.add(idx)
     else:
         built = None
     if built is None:

@@ -20,9 +20,11 @@ portions loop -> hole -> loop, runs round part of the hole. A face whose write-b
 fails is kept unchanged (with a note) and the others are still seamed; OCCT errors are
 never raised to the caller.
 
-Modules: ``_faceplan`` (loops, snapping, fitting the seam pcurve), ``_topology``
-(split points, pieces, rebuilding faces and containers), ``_patches`` (the new faces),
-``_merge`` (merging arcs), ``_pcurve`` (curves on surfaces), ``_area`` (accurate areas).
+Modules: ``_faceplan`` (loops, snapping, fitting the seam pcurve), ``_cuts`` (a face's
+cuts: split points and pcurves), ``_extracut`` (where split mode's extra cut runs),
+``_topology`` (split points, pieces, rebuilding faces and containers), ``_patches`` (the
+new faces), ``_merge`` (merging arcs), ``_pcurve`` (curves on surfaces), ``_area``
+(accurate areas).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from OCP.Bnd import Bnd_Box
-from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRep import BRep_Builder
 from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer
@@ -44,22 +46,20 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from ._cuts import _fit_cuts, _register_cuts
 from ._faceplan import (
     WriteBackError,
     analyse_face,
     cut_deviation,
     fit_cut,
-    loop_point_at,
     loop_uv,
-    nearest_shift,
-    offset_cut,
     orient_and_snap,
     seam_chains,
     snap_to_loop,
 )
 from ._merge import merge_loops
-from ._patches import Cut, Plan, build_face
-from ._pcurve import edge_from_pcurve, fit_pcurve, uv_of
+from ._patches import Plan, build_face
+from ._pcurve import edge_from_pcurve
 from ._topology import (
     Registry,
     ShapeMaps,
@@ -163,219 +163,6 @@ def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):
         except _errors() as exc:
             notes[idx] = _why(exc)
     return plans
-
-
-def _register_cuts(plans: dict[int, Plan], reg: Registry, mode: str, tol: float):
-    for plan in plans.values():
-        loops = plan.info.loops + plan.info.holes
-        for chain in plan.chains:
-            parts = []
-            for i, rev in chain:
-                ea, eb = plan.ends[i]
-                poly = plan.polylines[i]
-                if rev:
-                    ea, eb, poly = eb, ea, poly[::-1]
-                ka = reg.add(loops[ea[0]][ea[1]], ea[2])
-                kb = reg.add(loops[eb[0]][eb[1]], eb[2])
-                parts.append(Cut(None, 0.0, (ka, kb), True, poly, loops=(ea[0], eb[0])))
-            if len(parts) == 1:
-                plan.cuts.append(parts[0])
-            else:
-                keys = (parts[0].keys[0], parts[-1].keys[1])
-                holes = [p.loops[1] - 2 for p in parts[:-1]]
-                plan.cuts.append(Cut(None, 0.0, keys, True, None, parts=parts, holes=holes))
-    if mode != "split":
-        return
-    for plan in plans.values():
-        if len(plan.cuts) != 1:
-            continue
-        # the extra cut's split points are registered once the seam is fitted (its
-        # offset is chosen to keep clear of the holes): see _extra_cut_keys
-        plan.cuts.append(Cut(None, 0.0, None, False))
-
-
-def _hole_fractions(info, base) -> list[tuple[float, float]]:
-    """Per inner loop, the range of offsets (fractions of the period, from the seam
-    ``base``) that a copy of the seam moved by that offset would cross."""
-    k = int(np.argmax(np.abs(info.period)))
-    per = float(info.period[k])
-    ts = np.linspace(base.FirstParameter(), base.LastParameter(), 101)
-    buv = np.array([uv_of(base, t) for t in ts])
-    order = np.argsort(buv[:, 1 - k])
-    bv, bu = buv[order, 1 - k], buv[order, k]
-    out = []
-    for hole in info.holes:
-        pts = []
-        for e in hole:
-            f, l_ = BRep_Tool.Range_s(e, info.face)
-            for t in np.linspace(f, l_, 33):
-                pts.append(loop_uv(info, e, t, np.zeros(2)))
-        pts = np.array(pts)
-        d = (pts[:, k] - np.interp(pts[:, 1 - k], bv, bu)) / per
-        d = d - np.floor(d[0])
-        d = d - np.round(d - d[0])  # unwrap around the first point
-        out.append((float(d.min()), float(d.max())))
-    return out
-
-
-def _extra_offset(info, base, holes_done) -> float:
-    """Offset (fraction of the period) of the extra cut: 0.5 unless that crosses a hole,
-    else the candidate farthest from every hole (and from the seam itself)."""
-    if not info.holes:
-        return 0.5
-    ranges = [r for h, r in enumerate(_hole_fractions(info, base)) if h not in holes_done]
-
-    def clearance(f):
-        c = min(f, 1.0 - f)
-        for lo, hi in ranges:
-            for m in (-2, -1, 0, 1, 2):
-                a, b = lo + m, hi + m
-                c = min(c, 0.0 if a <= f <= b else min(abs(f - a), abs(f - b)))
-        return c
-
-    cands = np.linspace(0.05, 0.95, 181)
-    scores = np.array([clearance(f) for f in cands])
-    if clearance(0.5) >= 0.25 * scores.max() and clearance(0.5) > 0:
-        return 0.5
-    return float(cands[int(np.argmax(scores - 1e-3 * np.abs(cands - 0.5)))])
-
-
-def _extra_cut_keys(plan: Plan, reg: Registry, frac: float) -> tuple:
-    info = plan.info
-    base = plan.cuts[0]
-    k = int(np.argmax(np.abs(info.period)))
-    keys = []
-    for side in (0, 1):
-        loop = info.loops[side]
-        pos, t = _key_on_loop(reg, loop, base.keys[side])
-        end = base.curve.FirstParameter() if side == 0 else base.curve.LastParameter()
-        target = uv_of(base.curve, end) + frac * info.period
-        best = None
-        for f in sorted({frac, 1.0 - frac}):
-            opos, ot = loop_point_at(loop, pos, t, f)
-            uv = loop_uv(info, loop[opos], ot, target)
-            d = abs(uv[k] - target[k])
-            if best is None or d < best[0]:
-                best = (d, opos, ot)
-        keys.append(reg.add(loop[best[1]], best[2]))
-    return tuple(keys)
-
-
-def _key_on_loop(reg: Registry, loop: list[TopoDS_Edge], key: tuple) -> tuple[int, float]:
-    for pos, edge in enumerate(loop):
-        if key[0] == "e" and reg.edges.FindIndex(edge) == key[1]:
-            return pos, reg.param(key, edge)
-    if key[0] == "v":
-        v = reg.vertices.FindKey(key[1])
-        for pos, edge in enumerate(loop):
-            first, last = TopExp.FirstVertex_s(edge, True), TopExp.LastVertex_s(edge, True)
-            if first.IsSame(v) or last.IsSame(v):
-                return pos, reg.param(key, TopoDS.Edge_s(edge))
-    raise WriteBackError("split point is not on the face's loop")
-
-
-def _point(reg: Registry, key: tuple) -> np.ndarray:
-    p = BRep_Tool.Pnt_s(reg.vertex(key))
-    return np.array([p.X(), p.Y(), p.Z()])
-
-
-def _loop_point_at_u(info, loop: list[TopoDS_Edge], target: np.ndarray, k: int
-                     ) -> tuple[int, float] | None:
-    """Where the loop crosses the isoline through ``target`` (parameter ``k`` fixed):
-    ``(edge position, edge parameter)`` of the crossing nearest ``target``."""
-    best = None
-    for pos, edge in enumerate(loop):
-        f, l_ = BRep_Tool.Range_s(edge, info.face)
-        ts = np.linspace(f, l_, 65)
-        uv = np.array([loop_uv(info, edge, t, target) for t in ts])
-        d = uv[:, k] - target[k]
-        for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) <= 0):
-            w = d[i] / (d[i] - d[i + 1]) if d[i] != d[i + 1] else 0.0
-            t = ts[i] + w * (ts[i + 1] - ts[i])
-            other = uv[i, 1 - k] + w * (uv[i + 1, 1 - k] - uv[i, 1 - k])
-            gap = abs(other - target[1 - k])
-            if best is None or gap < best[0]:
-                best = (gap, pos, float(t))
-    return None if best is None else best[1:]
-
-
-def _fit_cuts(plan: Plan, reg: Registry, tol: float, iso_extra: bool = False):
-    """Fit the plan's cuts; ``iso_extra``: the extra cut of split mode ends where each
-    loop crosses the seam's isoline moved by the offset (not half-way round the loop by
-    length), for loops whose parameter along the period is far from uniform."""
-    info = plan.info
-    loops = info.loops + info.holes
-    for cut in plan.cuts:
-        if not cut.solved:
-            continue
-        for part in cut.pieces():
-            la, lb = part.loops
-            (pa, ta), (pb, tb) = (
-                _key_on_loop(reg, loops[lid], k)
-                for lid, k in zip(part.loops, part.keys, strict=True)
-            )
-            near = np.zeros(2)
-            uva = loop_uv(info, loops[la][pa], ta, near)
-            uvb = loop_uv(info, loops[lb][pb], tb, near)
-            part.curve, part.length, _ = fit_cut(
-                info,
-                part.points,
-                uva,
-                uvb,
-                _point(reg, part.keys[0]),
-                _point(reg, part.keys[1]),
-                tol,
-            )
-        if cut.parts:  # one curve through the portions, as the base of the extra cut
-            pts: list[np.ndarray] = []
-            for part in cut.parts:
-                c = part.curve
-                uv = np.array(
-                    [uv_of(c, t) for t in np.linspace(c.FirstParameter(), c.LastParameter(), 24)]
-                )
-                if pts:
-                    uv += nearest_shift(info, pts[-1] - uv[0])
-                pts.extend(uv)
-            uv = np.array(pts)
-            par = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))])
-            cut.curve = fit_pcurve(uv, par, 1e-6)
-    for cut in plan.cuts:
-        if cut.solved:
-            continue
-        base = plan.cuts[0]
-        frac = 0.5
-        if cut.keys is None:
-            if info.periodic:
-                frac = _extra_offset(info, base.curve, set(base.holes))
-            cut.keys = _extra_cut_keys(plan, reg, frac) if info.periodic else None
-            if iso_extra and info.periodic:
-                k = int(np.argmax(np.abs(info.period)))
-                ends = (base.curve.FirstParameter(), base.curve.LastParameter())
-                hits = [_loop_point_at_u(info, info.loops[side],
-                                         uv_of(base.curve, ends[side]) + frac * info.period, k)
-                        for side in (0, 1)]
-                if all(hits):
-                    cut.keys = tuple(reg.add(info.loops[side][h[0]], h[1])
-                                     for side, h in enumerate(hits))
-            if cut.keys is None:  # a non-periodic face: half-way round each loop
-                keys = []
-                for side in (0, 1):
-                    lp = info.loops[side]
-                    pos, t = _key_on_loop(reg, lp, base.keys[side])
-                    opos, ot = loop_point_at(lp, pos, t, 0.5)
-                    keys.append(reg.add(lp[opos], ot))
-                cut.keys = tuple(keys)
-        shift = frac * info.period
-        s_a = uv_of(base.curve, base.curve.FirstParameter()) + shift
-        s_b = uv_of(base.curve, base.curve.LastParameter()) + shift
-        (pa, ta), (pb, tb) = (_key_on_loop(reg, info.loops[s], cut.keys[s]) for s in (0, 1))
-        uva = loop_uv(info, info.loops[0][pa], ta, s_a)
-        uvb = loop_uv(info, info.loops[1][pb], tb, s_b)
-        if info.periodic:
-            cut.curve = offset_cut(base.curve, shift, uva, uvb)
-        else:
-            cut.curve = fit_pcurve(np.array([uva, uvb]), np.array([0.0, 1.0]), 1e-9)
-        cut.length = cut.curve.LastParameter()
 
 
 def _edge_point(edge: TopoDS_Edge, t: float) -> np.ndarray:

@@ -114,6 +114,29 @@ def _open_curve(xy: np.ndarray, period: float) -> np.ndarray:
     return curve if x[-1] > x[0] else curve[::-1]
 
 
+def _periodic_strands(curves: list[np.ndarray], x0: float, length: float,
+                      reach: int = 2) -> list[np.ndarray]:
+    """Each open curve (``k + 1`` points, running one period in +x) repeated into one
+    strand over several periods, aligned with the window ``[x0, x0 + length)``.
+
+    The loops need not start at the same x (BRepMesh starts each loop at a vertex of
+    its own, anywhere in the period): each curve is first shifted by whole periods so
+    that it starts in ``(x0 - length, x0]``, then copied ``reach`` periods either side.
+    Every strand then covers ``[x0 - reach * length, x0 + reach * length]`` whatever the
+    loops' starting points, and the two edges closing the polygon made of the two
+    strands lie beyond one period either side of the window, where no point is tested.
+    """
+    out = []
+    for c in curves:
+        c = c + [math.floor((x0 - c[0, 0]) / length) * length, 0.0]  # start in (x0 - L, x0]
+        if c[0, 0] > x0:  # rounding at a start exactly one period before x0
+            c = c - [length, 0.0]
+        ks = range(-reach, reach + 1)
+        out.append(np.vstack([c[:-1] + [k * length, 0.0] for k in ks]
+                             + [c[-1:] + [reach * length, 0.0]]))
+    return out
+
+
 def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Even-odd point-in-polygon test; ``polygon`` ``(k, 2)`` closed implicitly.
 
@@ -335,16 +358,17 @@ def refine_face_mesh(
 
     sc = [c * scale for c in curves]  # scaled open curves, k+1 points each
     x0 = float(sc[0][0, 0])
-    three = [np.vstack([c[:-1] + [k * length, 0.0] for k in (-1, 0, 1)] + [c[-1:] + [length, 0.0]])
-             for c in sc]
-    polygon = np.vstack([three[0], three[1][::-1]])
+    # the face between the loops, a few periods wide around the lattice's window (the
+    # loops' copies aligned with it, so that the polygon's closing edges stay far away)
+    strands = _periodic_strands(sc, x0, length)
+    polygon = np.vstack([strands[0], strands[1][::-1]])
     ymin = float(min(c[:, 1].min() for c in sc))
     ymax = float(max(c[:, 1].max() for c in sc))
     lat, hx = _lattice(x0, length, ymin, ymax, h)
     lat = lat[_inside(lat, polygon)] if len(lat) else lat
-    # distance to the loops: sample every loop segment densely (three periods)
+    # distance to the loops: sample every loop segment densely (all the strands' periods)
     dense = []
-    for c in three:
+    for c in strands:
         seg = np.diff(c, axis=0)
         for f in np.linspace(0.0, 1.0, 5, endpoint=False):
             dense.append(c[:-1] + f * seg)

@@ -84,16 +84,7 @@ def _seamable(entry) -> bool:
 
 #: Known shortfalls, run and reported as xfail (not hidden): (test, fixture, variant,
 #: mode or None for both) -> what is wrong.
-_MERGED_BSPLINE = ("after the B-spline halves are merged back into one periodic face "
-                   "(pipeseam.occ.bspline_merge) the refinement of that face leaves slivers "
-                   "near one loop (min angle ~4 deg against ~29 on the original) and the "
-                   "seam drifts up to ~9 deg")
-KNOWN = {
-    ("area", "rmf_sweep_ellipse", "split", "seam"):
-        "seam mode on the merged elliptic B-spline face: the accurate area of the seamed "
-        "face differs by 2.9e-6 of the face while BRepGProp sees none, so the "
-        "write-back's area check lets it through",
-}
+KNOWN: dict[tuple, str] = {}
 
 
 def _known(request, test, name, kind, mode):

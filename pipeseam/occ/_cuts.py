@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 from OCP.BRep import BRep_Tool
 
+from ._cutfit import fit_cut, offset_cut
 from ._extracut import _extra_cut_keys, _extra_offset, _key_on_loop, _loop_point_at_u
-from ._faceplan import fit_cut, loop_point_at, loop_uv, nearest_shift, offset_cut
+from ._faceplan import loop_point_at, loop_uv, nearest_shift
 from ._patches import Cut, Plan
 from ._pcurve import fit_pcurve, uv_of
 from ._topology import Registry

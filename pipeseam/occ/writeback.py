@@ -20,8 +20,8 @@ portions loop -> hole -> loop, runs round part of the hole. A face whose write-b
 fails is kept unchanged (with a note) and the others are still seamed; OCCT errors are
 never raised to the caller.
 
-Modules: ``_faceplan`` (loops, snapping, fitting the seam pcurve), ``_cuts`` (a face's
-cuts: split points and pcurves), ``_extracut`` (where split mode's extra cut runs),
+Modules: ``_faceplan`` (loops, snapping), ``_cutfit`` (fitting the seam pcurve), ``_cuts``
+(a face's cuts: split points and pcurves), ``_extracut`` (where split mode's extra cut runs),
 ``_topology`` (split points, pieces, rebuilding faces and containers), ``_patches`` (the
 new faces), ``_merge`` (merging arcs), ``_pcurve`` (curves on surfaces), ``_area``
 (accurate areas).
@@ -46,12 +46,12 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from ._cutfit import fit_cut
 from ._cuts import _fit_cuts, _register_cuts
 from ._faceplan import (
     WriteBackError,
     analyse_face,
     cut_deviation,
-    fit_cut,
     loop_uv,
     orient_and_snap,
     seam_chains,

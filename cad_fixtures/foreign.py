@@ -179,23 +179,30 @@ def _rev():
     return TopAbs_REVERSED
 
 
-def seam_edges(face) -> list:
-    """The edges used twice (FORWARD and REVERSED) in the wires of ``face``: its native
-    seam, one edge per portion when a hole cuts the seam line; without duplicates.  (An
-    edge with two pcurves on a surface shared by two faces is not a seam of either.)"""
+def _real_edges(face) -> list:
+    """The edges of ``face`` as met in its wires (a seam twice), degenerated ones left out."""
     from OCP.TopAbs import TopAbs_EDGE
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
 
     _, BRep_Tool, _ = _occ()
-    edges: list = []
-    uses: list[set] = []
+    out = []
     ex = TopExp_Explorer(face, TopAbs_EDGE)
     while ex.More():
         e = TopoDS.Edge_s(ex.Current())
         ex.Next()
-        if BRep_Tool.Degenerated_s(e):
-            continue
+        if not BRep_Tool.Degenerated_s(e):
+            out.append(e)
+    return out
+
+
+def seam_edges(face) -> list:
+    """The edges used twice (FORWARD and REVERSED) in the wires of ``face``: its native
+    seam, one edge per portion when a hole cuts the seam line; without duplicates.  (An
+    edge with two pcurves on a surface shared by two faces is not a seam of either.)"""
+    edges: list = []
+    uses: list[set] = []
+    for e in _real_edges(face):
         k = next((k for k, o in enumerate(edges) if o.IsSame(e)), None)
         if k is None:
             edges.append(e)
@@ -707,9 +714,6 @@ def cut_positions(original_face, face, direction: int | None = None) -> list[flo
     """
     from OCP.BRepAdaptor import BRepAdaptor_Curve
     from OCP.ShapeAnalysis import ShapeAnalysis_Surface
-    from OCP.TopAbs import TopAbs_EDGE
-    from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS
 
     _, BRep_Tool, _ = _occ()
     direction = closed_direction(original_face) if direction is None else direction
@@ -731,12 +735,7 @@ def cut_positions(original_face, face, direction: int | None = None) -> list[flo
     (native,) = {round(float(params(e, 3)[1, direction]), 9)
                  for e in seam_edges(original_face)[:1]}
     found: list[float] = []
-    ex = TopExp_Explorer(face, TopAbs_EDGE)
-    while ex.More():
-        e = TopoDS.Edge_s(ex.Current())
-        ex.Next()
-        if BRep_Tool.Degenerated_s(e):
-            continue
+    for e in _real_edges(face):
         uv = params(e)
         p = (uv[:, direction] - native) / period
         p = (p - p[0] + 0.5) % 1.0 - 0.5 + p[0]  # unwrapped about the first sample

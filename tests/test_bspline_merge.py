@@ -31,13 +31,14 @@ from OCP.TColStd import TColStd_Array1OfReal  # noqa: E402
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FORWARD, TopAbs_REVERSED, TopAbs_VERTEX  # noqa: E402
 from OCP.TopExp import TopExp_Explorer  # noqa: E402
 from OCP.TopLoc import TopLoc_Location  # noqa: E402
-from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Face, TopoDS_Iterator, TopoDS_Wire  # noqa: E402
+from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Iterator, TopoDS_Wire  # noqa: E402
 
 from cad_fixtures import EXTRA_FIXTURES, FIXTURES  # noqa: E402
 from cad_fixtures.foreign import foreign_shape, seam_edges, split_closed  # noqa: E402
 from pipeseam.occ import faces_of  # noqa: E402
 from pipeseam.occ._area import face_area  # noqa: E402
 from pipeseam.occ.bspline_merge import _map_pcurve, merge_bspline_strips  # noqa: E402
+from pipeseam.occ.io import make_compound  # noqa: E402
 from pipeseam.occ.regions import _boundary_loops, spans_full_period  # noqa: E402
 
 SWEEPS = ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline",
@@ -63,12 +64,7 @@ def _edges(shape) -> list:
 
 
 def _compound(*shapes):
-    comp = TopoDS_Compound()
-    b = BRep_Builder()
-    b.MakeCompound(comp)
-    for s in shapes:
-        b.Add(comp, s)
-    return comp
+    return make_compound(list(shapes))
 
 
 def _check_merged(src, res, n_expected: int, source_area: float | None = None,

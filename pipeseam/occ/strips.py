@@ -289,7 +289,8 @@ def seam_strip_regions(fms: list[FaceMesh], roles: list[FaceRole], entries: list
             e = entries[k]
             e["role"], e["strip_region"] = "pipe", q
             e["evidence"]["strip_region"] = {"faces": r.faces, **r.role.evidence, **r.evidence}
-            own = [V[n] for s, n in r.split_edges.items() if s in _edge_nodes(fms[k])]
+            mine = _edge_nodes(fms[k])
+            own = [V[n] for s, n in r.split_edges.items() if s in mine]
             if seamed:
                 e["seams"] = [[[float(x) for x in p] for p in poly] for poly in own]
                 e["method"] = "split edges"

@@ -15,8 +15,8 @@ pytest.importorskip("gmsh")
 from scipy.spatial import cKDTree  # noqa: E402
 
 from pipeseam.cli import main  # noqa: E402
-from pipeseam.mesh_quality import edge_use_counts, element_edges  # noqa: E402
 from pipeseam.meshing import mesh  # noqa: E402
+from pipeseam.meshing.quality import edge_use_counts, element_edges  # noqa: E402
 from pipeseam.occ import write_shape  # noqa: E402
 from pipeseam.occ.tessellate import model_size  # noqa: E402
 from tests._brep_checks import fixture  # noqa: E402

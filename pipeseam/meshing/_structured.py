@@ -1,4 +1,4 @@
-"""Node placement on gmsh's transfinite pipe patches (used by :mod:`pipeseam.meshing`).
+"""Node placement on gmsh's transfinite pipe patches (used by :mod:`pipeseam.meshing.driver`).
 
 gmsh's transfinite interpolation works in the surface's parameter plane and spaces the
 nodes of a transfinite curve by its own arc length.  Two things then go wrong on

@@ -1,4 +1,4 @@
-"""The four sides of the pipe patches and their node counts (used by :mod:`pipeseam.meshing`).
+"""The four sides of the pipe patches and their node counts (used by :mod:`pipeseam.meshing.driver`).
 
 A pipe patch of the split model is bounded by its two cuts (curves shared with the
 other patch of the same face) and two pieces of its loops.  A loop piece may consist

@@ -1,7 +1,7 @@
 """Measures of a surface quad mesh: element quality, irregular nodes, alignment, conformity.
 
 numpy only (the axis direction comes from the core's :func:`pipeseam.estimate_axis_field`);
-:mod:`pipeseam.meshing` feeds it the gmsh mesh and puts the numbers into its report.
+:mod:`pipeseam.meshing.driver` feeds it the gmsh mesh and puts the numbers into its report.
 """
 
 from __future__ import annotations

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from pipeseam import mesh_quality as mq
-from pipeseam._patch_sides import patch_sides, solve_counts
 from pipeseam.errors import PipeseamError, require
+from pipeseam.meshing import quality as mq
+from pipeseam.meshing._patch_sides import patch_sides, solve_counts
 
 __all__ = ["FORMATS", "MeshResult", "SurfaceMesh", "mesh", "mesh_file"]
 
@@ -392,7 +392,7 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
     gmsh.model.mesh.generate(2)
     moved = {}
     if structured and relocate and patches:
-        from pipeseam._structured import relocate_patches
+        from pipeseam.meshing._structured import relocate_patches
 
         moved = relocate_patches(gmsh, [sides[t] for t in patches], inp_of, cuts, h)
 

@@ -5,8 +5,8 @@
     pipeseam seam INPUT -o OUTPUT [--report REPORT.json] [--mode split|seam]
                   [--method continuous|edge|dijkstra] [--tolerance T] [--no-groups]
                   [--quiet]
-    pipeseam mesh INPUT -o OUTPUT.msh|.vtk|.inp [--size H] [--report REPORT.json]
-                  [--png PICTURE.png] [--quiet]
+    pipeseam mesh INPUT -o OUTPUT.msh|.vtk|.inp [--size H] [--min-around N]
+                  [--report REPORT.json] [--png PICTURE.png] [--quiet]
 
 Exit status 0 on success, 2 on bad input (a one-line ``pipeseam: error: ...``
 message on stderr, no traceback).
@@ -61,6 +61,9 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("-o", "--output", required=True, help="output mesh (.msh, .vtk, .inp, ...)")
     m.add_argument("--size", type=float, default=None,
                    help="element size in model units (default 1/40 of the model size)")
+    m.add_argument("--min-around", type=float, default=8, metavar="N",
+                   help="fewest elements around a pipe face (default 8): used where the "
+                        "size gives fewer, and the report says so")
     m.add_argument("--report", help="write the JSON mesh report here")
     m.add_argument("--png", help="write a picture of the mesh here")
     m.add_argument("-q", "--quiet", action="store_true", help="no summary")
@@ -245,7 +248,8 @@ def _mesh_command(args) -> int:
     try:
         from .meshing import mesh_file, summary_line
 
-        report = mesh_file(args.input, args.output, args.report, size=args.size, png=args.png)
+        report = mesh_file(args.input, args.output, args.report, size=args.size, png=args.png,
+                           min_around=args.min_around)
     except (MissingDependencyError, PipeseamError, OSError) as exc:  # BRepError included
         print(f"pipeseam: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -141,3 +141,57 @@ def test_cli_mesh_bad_input(tmp_path, capsys):
     src = write_shape(fixture("hollow_pipe").shape, tmp_path / "h.brep")
     assert main(["mesh", str(src), "-o", str(tmp_path / "o.xyz")]) == 2
     assert "unknown mesh format" in capsys.readouterr().err
+
+
+def _measured_around(res, index: int) -> int:
+    """Elements around input face ``index``: its elements' boundary edges (the two loops;
+    the cuts between its patches are interior) over two."""
+    ss = [s for s in res.surfaces if s.input_face == index]
+    _, counts = edge_use_counts(np.vstack([element_edges(s.quads, s.triangles) for s in ss]))
+    return int(np.count_nonzero(counts == 1)) // 2
+
+
+def test_coarse_size_gets_min_around():
+    shape = fixture("hollow_pipe").shape
+    coarse = 10.0 * meshed("hollow_pipe").report["size"]
+    loose = mesh(shape, size=coarse, min_around=1)
+    pipes = [f["index"] for f in loose.report["faces"] if f["role"] == "pipe"]
+    assert len(pipes) == 2 and all(_measured_around(loose, i) < 8 for i in pipes)
+    assert loose.report["raised_around"] == [] and loose.report["notes"] == []
+    res = mesh(shape, size=coarse)  # default min_around=8
+    rep = res.report
+    assert rep["min_around"] == 8
+    for i in pipes:
+        assert _measured_around(res, i) >= 8
+        f = next(f for f in rep["faces"] if f["index"] == i)
+        assert f["elements_around"] == _measured_around(res, i)
+    raised = {r["index"]: r for r in rep["raised_around"]}
+    assert set(raised) == set(pipes)
+    assert all(r["from"] == _measured_around(loose, i) and r["to"] >= 8
+               for i, r in raised.items())
+    assert len(rep["notes"]) == 1 and "fewer than 8" in rep["notes"][0]
+    # more elements around, and along too: the patches keep their shape
+    p = rep["pipe"]
+    assert p["quad_share"] == 1.0 and p["min_sicn"]["min"] >= 0.85 and rep["conforming"]
+
+
+@pytest.mark.parametrize("bad", [0, -3, float("nan"), float("inf"), 2.5, "8", True])
+def test_min_around_bad_values(bad):
+    from pipeseam.errors import PipeseamError
+
+    with pytest.raises(PipeseamError, match="min_around must be a positive integer"):
+        mesh(fixture("hollow_pipe").shape, min_around=bad)
+
+
+def test_cli_min_around(hollow_step, tmp_path, capsys):
+    out, rep = tmp_path / "m.msh", tmp_path / "r.json"
+    assert main(["mesh", str(hollow_step), "-o", str(out), "--min-around", "nan"]) == 2
+    assert "pipeseam: error: min_around must be a positive integer" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["mesh", str(hollow_step), "-o", str(out), "--report", str(rep),
+                 "--size", "8", "--min-around", "12"]) == 0
+    assert "note: the size gives" in capsys.readouterr().err
+    report = json.loads(rep.read_text())
+    assert report["min_around"] == 12
+    assert [f["elements_around"] >= 12 for f in report["faces"] if f["role"] == "pipe"] \
+        == [True, True]

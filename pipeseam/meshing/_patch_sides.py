@@ -110,7 +110,8 @@ def _classes(patches: list[PatchSides]) -> dict[int, int]:
 
 def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: float,
                  min_elements: int = 2, rule: str = "balanced",
-                 max_rounds: int = 100000) -> dict[int, int] | None:
+                 max_rounds: int = 100000, min_loop: dict[int, int] | None = None,
+                 local_size: dict[int, float] | None = None) -> dict[int, int] | None:
     """Elements per curve so that opposite sides of every patch have equal totals.
 
     Parameters
@@ -129,6 +130,12 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
         longest ("longest": no element longer than ``size``).
     max_rounds : int
         Give up (None) after this many increments.
+    min_loop : dict, optional
+        Surface tag -> fewest elements on each of its loop sides (sides 1 and 3), e.g.
+        so that a pipe face gets at least so many elements around.
+    local_size : dict, optional
+        Curve tag -> a smaller target size for it; a class of linked curves takes the
+        smallest of its members' sizes.
 
     Returns
     -------
@@ -143,10 +150,16 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
         members.setdefault(r, []).append(lengths[c])
     ref = {r: float(np.exp(np.mean(np.log(np.maximum(ls, 1e-300))))) if rule == "balanced"
            else max(ls) for r, ls in members.items()}
-    n = {c: max(1, int(round(ref[root[c]] / size))) for c in root}
+    local = local_size or {}
+    csize: dict[int, float] = {}
+    for c, r in root.items():
+        csize[r] = min(csize.get(r, size), local.get(c, size))
+    n = {c: max(1, int(round(ref[root[c]] / csize[root[c]]))) for c in root}
+    min_loop = min_loop or {}
     for p in patches:
-        for side in p.sides:
-            while sum(n[c] for c in side) < min_elements:
+        for k, side in enumerate(p.sides):
+            least = max(min_elements, min_loop.get(p.surface, 0) if k % 2 else 0)
+            while sum(n[c] for c in side) < least:
                 c = max(side, key=lambda c: lengths[c] / n[c])
                 n[c] += 1
     rounds = 0

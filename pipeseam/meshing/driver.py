@@ -15,6 +15,8 @@ quads (``Mesh.Algorithm = 11``, ``Mesh.RecombineAll = 1``).
 
 from __future__ import annotations
 
+import math
+import numbers
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,10 +28,14 @@ from pipeseam.errors import PipeseamError, require
 from pipeseam.meshing import quality as mq
 from pipeseam.meshing._patch_sides import patch_sides, solve_counts
 
-__all__ = ["FORMATS", "MeshResult", "SurfaceMesh", "mesh", "mesh_file"]
+__all__ = ["DEFAULT_MIN_AROUND", "FORMATS", "MeshResult", "SurfaceMesh", "check_min_around", "mesh",
+           "mesh_file", "summary_line"]
 
 #: Output formats (by extension) that gmsh writes.
 FORMATS = (".msh", ".vtk", ".inp", ".unv", ".bdf", ".mesh")
+
+#: Fewest elements around a seamed pipe face unless asked otherwise (``min_around``).
+DEFAULT_MIN_AROUND = 8
 
 #: gmsh element type numbers.
 _TRI, _QUAD = 2, 3
@@ -253,7 +259,8 @@ def _pipe_summary(faces: list[dict], surfs: list[SurfaceMesh]) -> dict:
 
 def mesh(shape: Any, size: float | None = None, output: str | Path | None = None, *,
          structured: bool = True, seam_report: dict | None = None,
-         min_elements: int = 2, counts: str = "balanced", **seam_options: Any) -> MeshResult:
+         min_elements: int = 2, counts: str = "balanced",
+         min_around: int = DEFAULT_MIN_AROUND, **seam_options: Any) -> MeshResult:
     """Seam a model (split mode) and mesh it with gmsh: structured quads on the pipe faces.
 
     Parameters
@@ -279,6 +286,10 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         from the geometric mean of their lengths / size (default; the aspect ratios of
         the elements are spread evenly, over the inner and outer side of an elbow, or a
         fillet ring and the thinner cylinder it joins) or from the longest / size.
+    min_around : int
+        Fewest elements around a seamed pipe face (default 8): where the size gives
+        fewer, this many are used instead, and the report says so (``raised_around``,
+        ``notes``).
     **seam_options
         Passed to :func:`pipeseam.add_seams` (``linear_deflection``, ``tolerance``, ...).
 
@@ -293,15 +304,17 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         ``axis_angle_deg``, the mean angle of axial element edges to the axis direction:
         orthogonal, in the tangent plane, to the surface's circumferential parameter
         direction, the parameter chosen by the axis field of the core solve on the
-        face's mesh (``axis_angle_core_deg``: to that field itself)), and ``faces``: the
-        same per input face.
+        face's mesh (``axis_angle_core_deg``: to that field itself)), ``min_around`` and
+        ``raised_around`` (the pipe faces given more elements around than the size
+        gives: ``{"index", "from", "to"}``), ``notes``, and ``faces``: the same per
+        input face (pipe patches also ``elements_around``).
 
     Raises
     ------
     MissingDependencyError
         gmsh (``pip install 'pipeseam[mesh]'``) or OCP is missing.
     PipeseamError
-        An unknown output extension or a non-positive size.
+        An unknown output extension, a non-positive size or a bad ``min_around``.
     """
     require("OCP", "cad")
     gmsh = require("gmsh", "mesh")
@@ -314,6 +327,7 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         raise PipeseamError(f"counts must be 'balanced' or 'longest', got {counts!r}")
     if size is not None and not size > 0:
         raise PipeseamError(f"size must be positive, got {size}")
+    min_around = check_min_around(min_around)
     src = to_topods(shape)
     if structured:
         res = add_seams(src, mode="split", **seam_options)
@@ -331,8 +345,8 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
             gmsh.initialize(["", "-noenv"])
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            result = _mesh_in_session(gmsh, brep, h, cents, areas, inp, role, patch,
-                                      structured, min_elements, output, rule=counts)
+            st = _Settings(h, structured, min_elements, min_around, counts)
+            result = _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, output)
         finally:
             gmsh.finalize()
     result.shape = model
@@ -355,9 +369,72 @@ def _classify_only(shape) -> dict:
                        "output_faces": [fm.index]} for fm, r in zip(fms, roles, strict=True)]}
 
 
-def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
-                     structured: bool, min_elements: int, output,
-                     relocate: bool = True, rule: str = "balanced") -> MeshResult:
+@dataclass
+class _Settings:
+    """What :func:`mesh` asks of the gmsh session."""
+
+    size: float
+    structured: bool
+    min_elements: int = 2
+    min_around: int = DEFAULT_MIN_AROUND
+    rule: str = "balanced"
+    relocate: bool = True
+
+
+def _around(sides: dict, counts: dict[int, int], inp_of: dict[int, int]) -> dict[int, int]:
+    """Input face -> elements around it (the loop sides of its patches, summed)."""
+    out: dict[int, int] = {}
+    for t, ps in sides.items():
+        out[inp_of[t]] = out.get(inp_of[t], 0) + sum(counts[c] for c in ps.sides[1])
+    return out
+
+
+def _local_sizes(sides: dict, lengths: dict, inp_of: dict[int, int], before: dict[int, int],
+                 st: _Settings) -> dict[int, float]:
+    """Curve -> element size on the pipe faces with fewer than ``st.min_around`` elements
+    around: their longer loop over ``st.min_around``, so that the elements keep their
+    shape along the pipe too."""
+    loop: dict[int, list[float]] = {}
+    for t, ps in sides.items():
+        acc = loop.setdefault(inp_of[t], [0.0, 0.0])
+        for k in (0, 1):
+            acc[k] += sum(lengths[c] for c in ps.sides[1 + 2 * k])
+    out: dict[int, float] = {}
+    for t, ps in sides.items():
+        i = inp_of[t]
+        if before[i] < st.min_around:
+            h = min(st.size, max(loop[i]) / st.min_around)
+            for side in ps.sides:
+                for c in side:
+                    out[c] = min(out.get(c, h), h)
+    return out
+
+
+def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings
+                        ) -> tuple[dict[int, int], list[dict]]:
+    """Node counts of the pipe patches' curves, at least ``st.min_around`` around each
+    pipe face; also the faces whose count around was raised (``{"index", "from", "to"}``).
+    """
+    args = (list(sides.values()), lengths, st.size, st.min_elements, st.rule)
+    counts = solve_counts(*args) or {}
+    if not counts:
+        return {}, []
+    before = _around(sides, counts, inp_of)
+    if min(before.values()) >= st.min_around:
+        return counts, []
+    per_face = {i: sum(inp_of[t] == i for t in sides) for i in before}
+    least = {t: -(-st.min_around // per_face[inp_of[t]]) for t in sides}
+    counts = solve_counts(*args, min_loop=least,
+                          local_size=_local_sizes(sides, lengths, inp_of, before, st)) or {}
+    after = _around(sides, counts, inp_of) if counts else {}
+    raised = [{"index": i, "from": n, "to": after[i]} for i, n in sorted(before.items())
+              if n < st.min_around and i in after]
+    return counts, raised
+
+
+def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Settings,
+                     output) -> MeshResult:
+    h, structured = st.size, st.structured
     gmsh.model.add("pipeseam")
     gmsh.model.occ.importShapes(str(brep))
     gmsh.model.occ.synchronize()
@@ -367,6 +444,8 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
     patches = [t for t in tags if patch[face_of[t]]]
+    raised: list[dict] = []
+    around: dict[int, int] = {}
     if structured:
         gmsh.option.setNumber("Mesh.Algorithm", 8)  # Frontal-Delaunay for quads
         inp_of = {t: inp[face_of[t]] for t in tags}
@@ -375,9 +454,10 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
         sides = {t: ps for t, ps in sides.items() if ps is not None}
         lengths = {c: gmsh.model.occ.getMass(1, c) for ps in sides.values()
                    for side in ps.sides for c in side}
-        counts = solve_counts(list(sides.values()), lengths, h, min_elements, rule) or {}
+        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st)
         if not counts:
             sides = {}
+        around = _around(sides, counts, inp_of)
         patches = [t for t in patches if t in sides]
         for c, n in counts.items():
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
@@ -391,7 +471,7 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
         patches = []
     gmsh.model.mesh.generate(2)
     moved = {}
-    if structured and relocate and patches:
+    if structured and st.relocate and patches:
         from pipeseam.meshing._structured import relocate_patches
 
         moved = relocate_patches(gmsh, [sides[t] for t in patches], inp_of, cuts, h)
@@ -420,11 +500,16 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
         by_face.setdefault(s.input_face, []).append(s)
     faces = [_face_entry(i, ss[0].role, ss, nodes, ss[0].role == "pipe")
              for i, ss in sorted(by_face.items())]
+    for f in faces:
+        if f["index"] in around:
+            f["elements_around"] = around[f["index"]]
     report = {"size": h, "structured": structured, "nodes": int(len(nodes)),
               **{k: v for k, v in _summary(surfs).items() if k == "elements"},
               "requested_elements": int(round(float(np.sum(areas)) / h ** 2)),
               "conforming": conforming, "nonconforming_edges": n_bad,
               "transfinite_patches": len(patches), "relocated": moved,
+              "min_around": st.min_around, "raised_around": raised,
+              "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}
     curves = {}
@@ -436,10 +521,33 @@ def _mesh_in_session(gmsh, brep: Path, h: float, cents, areas, inp, role, patch,
                       curves=curves)
 
 
+def _around_notes(raised: list[dict], n: int) -> list[str]:
+    if not raised:
+        return []
+    faces = ", ".join(str(r["index"]) for r in raised)
+    fewest = min(r["from"] for r in raised)
+    return [f"the size gives {fewest} elements around on pipe face(s) {faces}, fewer than "
+            f"{n}: {n} or more used (min_around)"]
+
+
+def check_min_around(value: Any) -> int:
+    """``value`` as the fewest elements around a pipe face, or :class:`PipeseamError`.
+
+    Accepts a positive integer (or a float with an integral value, as the command line
+    gives); rejects zero, negative, fractional, NaN, infinite and non-numbers.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise PipeseamError(f"min_around must be a positive integer, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 1 or not v.is_integer():
+        raise PipeseamError(f"min_around must be a positive integer, got {value!r}")
+    return int(v)
+
+
 def mesh_file(input_path: str | Path, output_path: str | Path,
               report_path: str | Path | None = None, *, size: float | None = None,
-              png: str | Path | None = None, png_size: tuple[int, int] = (1000, 800)
-              ) -> dict:
+              png: str | Path | None = None, png_size: tuple[int, int] = (1000, 800),
+              min_around: int = DEFAULT_MIN_AROUND) -> dict:
     """Read a model, seam and mesh it, write the mesh (and report, picture); the code
     path of ``pipeseam mesh``.
 
@@ -467,7 +575,8 @@ def mesh_file(input_path: str | Path, output_path: str | Path,
     for p in (report_path, png):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise PipeseamError(f"{p}: the directory does not exist")
-    res = mesh(read_shape(input_path), size=size, output=output_path)
+    min_around = check_min_around(min_around)
+    res = mesh(read_shape(input_path), size=size, output=output_path, min_around=min_around)
     report = {"input": str(input_path), **res.report, "output": str(output_path),
               "seams": {"valid": res.seam_report["valid"], "note": res.seam_report["note"],
                         "faces": [{k: f[k] for k in ("index", "role", "method", "note",
@@ -494,5 +603,6 @@ def _title(report: dict) -> str:
 
 
 def summary_line(report: dict) -> str:
-    """The one-line summary ``pipeseam mesh`` prints on stderr."""
-    return f"pipeseam: {_title(report)}, conforming: {report['conforming']} -> {report['output']}"
+    """The summary ``pipeseam mesh`` prints on stderr: one line, then one per note."""
+    line = f"pipeseam: {_title(report)}, conforming: {report['conforming']} -> {report['output']}"
+    return "\n".join([line] + [f"pipeseam: note: {n}" for n in report.get("notes", [])])

@@ -19,6 +19,20 @@ class SeamError(PipeseamError):
     """A seam could not be solved on an otherwise valid mesh."""
 
 
+class OptionError(PipeseamError):
+    """An option has a bad value: not a number, NaN, infinite, zero or negative, out of range.
+
+    Raised the same way by every front end (:func:`pipeseam.add_seams`,
+    :func:`pipeseam.mesh`, the ``pipeseam`` command, the FreeCAD addon) through the
+    checks in :mod:`pipeseam._options`; the message names the option and the value.
+    """
+
+
+class PathError(PipeseamError):
+    """An output path cannot be used: it is the input (or another output), its folder is
+    missing or read-only, or it is a folder.  Raised before any work is done."""
+
+
 class MissingDependencyError(ImportError):
     """An optional dependency (an extra of the package) is not installed."""
 

@@ -66,14 +66,22 @@ def add_seams(shape: Any, mode: str = "split", method: str = "continuous",
     ------
     MissingDependencyError
         OCP (``pip install 'pipeseam[cad]'``) is not installed.
+    pipeseam.errors.OptionError
+        A numeric option is not a positive finite number (``angular_deflection``: at
+        most pi), or a face index is not an index of the shape's faces.
     pipeseam.occ.BRepError
-        ``shape`` is not a shape, has no faces, or an option is wrong.
+        ``shape`` is not a shape, has no faces, or the mode or method is unknown.
     """
+    from . import _options
     from .errors import require
 
+    options = _options.seam_options(options)  # before anything else: no OCP needed
     require("OCP", "cad")
-    from .occ.io import from_topods, to_topods
+    from .occ.io import faces_of, from_topods, to_topods
     from .occ.pipeline import add_seams_to_shape
 
-    new, report = add_seams_to_shape(to_topods(shape), mode=mode, method=method, **options)
+    topods = to_topods(shape)
+    if options.get("faces") is not None:
+        options["faces"] = _options.face_indices(options["faces"], len(faces_of(topods)))
+    new, report = add_seams_to_shape(topods, mode=mode, method=method, **options)
     return BRepResult(from_topods(new, shape), report)

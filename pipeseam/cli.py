@@ -9,7 +9,10 @@
                   [--report REPORT.json] [--png PICTURE.png] [--quiet]
 
 Exit status 0 on success, 2 on bad input (a one-line ``pipeseam: error: ...``
-message on stderr, no traceback).
+message on stderr, no traceback), 130 when interrupted (Ctrl-C).  Numeric options
+must be positive finite numbers (checked by :mod:`pipeseam._options`, as in the Python
+API); outputs may not overwrite the input; every file is written atomically, so a
+failure or an interrupt leaves no half-written output.
 """
 
 from __future__ import annotations
@@ -22,10 +25,13 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from . import _options
+
 __all__ = ["main", "seam_file"]
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,11 +52,13 @@ def _parser() -> argparse.ArgumentParser:
                         "seam: one seam edge per pipe face")
     s.add_argument("--method", choices=("continuous", "edge", "edge-paper", "dijkstra"),
                    default="continuous", help="seam method (default: continuous)")
-    s.add_argument("--tolerance", type=float, default=None,
+    s.add_argument("--tolerance", type=_options.cli_number("tolerance"), default=None,
                    help="write-back tolerance in model units (default 1e-3 of the model size)")
-    s.add_argument("--linear-deflection", type=float, default=None,
+    s.add_argument("--linear-deflection", type=_options.cli_number("linear deflection"),
+                   default=None,
                    help="tessellation chordal tolerance (default 1e-3 of the model size)")
-    s.add_argument("--angular-deflection", type=float, default=None,
+    s.add_argument("--angular-deflection",
+                   type=_options.cli_number("angular deflection", _options.angle), default=None,
                    help="tessellation angular tolerance in radians (default ~48 nodes/circle)")
     s.add_argument("--no-groups", action="store_true",
                    help="seam every pipe face on its own (default: connected faces as "
@@ -59,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     m = sub.add_parser("mesh", help="seam a model and mesh it with gmsh (structured quads)")
     m.add_argument("input", help="input model (.step, .stp, .brep)")
     m.add_argument("-o", "--output", required=True, help="output mesh (.msh, .vtk, .inp, ...)")
-    m.add_argument("--size", type=float, default=None,
+    m.add_argument("--size", type=_options.cli_number("size"), default=None,
                    help="element size in model units (default 1/40 of the model size)")
     m.add_argument("--min-around", type=float, default=8, metavar="N",
                    help="fewest elements around a pipe face (default 8): used where the "
@@ -130,10 +138,14 @@ def seam_file(
 
     Raises
     ------
+    pipeseam.errors.OptionError
+        A numeric option is not a positive finite number (see :mod:`pipeseam._options`).
+    pipeseam.errors.PathError
+        The output or the report would overwrite the input (or each other), or their
+        folder is missing or not writable; raised before the model is read.
     pipeseam.occ.BRepError
         Unreadable input, unknown extension, no faces, or the output cannot be written.
     """
-    from .occ.errors import BRepError
     from .occ.io import read_shape
     from .occ.pipeline import run_pipeline
     from .occ.roundtrip import check_file, write_checked
@@ -143,19 +155,19 @@ def seam_file(
     from .occ.io import _kind
 
     _kind(output_path)  # reject an unknown output extension before the work
-    if report_path is not None and not Path(report_path).parent.resolve().is_dir():
-        raise BRepError(f"{report_path}: the directory does not exist")
+    opts = _options.seam_options({"tolerance": tolerance, "linear_deflection": linear_deflection,
+                                  "angular_deflection": angular_deflection})
+    _options.check_outputs([input_path], [("output", output_path), ("report", report_path)])
     shape = read_shape(input_path)
     t1 = time.perf_counter()
-    res = run_pipeline(shape, mode=mode, method=method, linear_deflection=linear_deflection,
-                       angular_deflection=angular_deflection, progress=progress,
-                       tolerance=tolerance, groups=groups)
+    res = run_pipeline(shape, mode=mode, method=method, progress=progress, groups=groups,
+                       **opts)
     t2 = time.perf_counter()
     unchanged = res.shape.IsSame(shape) and not any(f["seams"] for f in res.report["faces"])
     if unchanged and _kind(Path(input_path)) == _kind(output_path):
         # nothing was seamed: the output is the input file itself, byte for byte
-        if Path(input_path).resolve() != output_path.resolve():
-            shutil.copyfile(input_path, output_path)
+        with _options.atomic_output(output_path) as tmp:
+            shutil.copyfile(input_path, tmp)
         roundtrip = check_file(output_path, shape)
     else:
         # written, re-read and compared with the shape in memory; healed where they differ
@@ -166,7 +178,7 @@ def seam_file(
     report = {k: report[k] for k in ("input", "output", "valid", "mode", "method", "note",
                                      "groups", "faces", "roundtrip")}
     if report_path is not None:
-        Path(report_path).write_text(json.dumps(report, indent=1))
+        _options.atomic_write_text(report_path, json.dumps(report, indent=1))
     t3 = time.perf_counter()
     timings = {"reading": t1 - t0, **res.timings, "writing": t3 - t2, "total": t3 - t0}
     return report, timings
@@ -196,49 +208,53 @@ def _roundtrip_warning(report: dict) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pipeseam`` command; returns the exit status."""
     args = _parser().parse_args(argv)
-    if args.command == "mesh":
-        return _mesh_command(args)
     try:
-        from .errors import MissingDependencyError, PipeseamError
+        if args.command == "mesh":
+            return _mesh_command(args)
+        return _seam_command(args)
+    except KeyboardInterrupt:  # outputs are written atomically: nothing half-written is left
+        print("pipeseam: interrupted; no output written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
-        try:
-            from .occ.errors import BRepError
-        except MissingDependencyError as exc:
-            print(f"pipeseam: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        bar = None
-        if not args.quiet:
-            try:
-                from .occ.io import read_shape  # noqa: F401 - fail early on missing OCP
 
-                # on a terminal only: elsewhere a transient bar leaves blank lines
-                bar = _RichProgress() if sys.stderr.isatty() else None
-            except ImportError:  # rich missing: no bar
-                bar = None
-        t0 = time.perf_counter()
+def _seam_command(args) -> int:
+    """``pipeseam seam``: see :func:`seam_file`."""
+    from .errors import MissingDependencyError, PipeseamError
+
+    try:
+        from .occ.errors import BRepError
+    except MissingDependencyError as exc:
+        print(f"pipeseam: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    bar = None
+    if not args.quiet:
         try:
-            report, _ = seam_file(args.input, args.output, args.report, mode=args.mode,
-                                  method=args.method, tolerance=args.tolerance,
-                                  linear_deflection=args.linear_deflection,
-                                  angular_deflection=args.angular_deflection,
-                                  progress=bar, groups=not args.no_groups)
-        except (BRepError, PipeseamError, OSError) as exc:
-            if bar is not None:
-                bar.close()
-            msg = " ".join(str(exc).split()) or type(exc).__name__
-            print(f"pipeseam: error: {msg}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            from .occ.io import read_shape  # noqa: F401 - fail early on missing OCP
+
+            # on a terminal only: elsewhere a transient bar leaves blank lines
+            bar = _RichProgress() if sys.stderr.isatty() else None
+        except ImportError:  # rich missing: no bar
+            bar = None
+    t0 = time.perf_counter()
+    try:
+        report, _ = seam_file(args.input, args.output, args.report, mode=args.mode,
+                              method=args.method, tolerance=args.tolerance,
+                              linear_deflection=args.linear_deflection,
+                              angular_deflection=args.angular_deflection,
+                              progress=bar, groups=not args.no_groups)
+    except (BRepError, PipeseamError, OSError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"pipeseam: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:  # also on an interrupt
         if bar is not None:
             bar.close()
-        if not args.quiet:
-            print(_summary(report, time.perf_counter() - t0), file=sys.stderr)
-        warning = _roundtrip_warning(report)
-        if warning is not None:  # also with --quiet: the file is not what was written
-            print(warning, file=sys.stderr)
-        return EXIT_OK
-    except KeyboardInterrupt:  # pragma: no cover
-        print("pipeseam: interrupted", file=sys.stderr)
-        return 130
+    if not args.quiet:
+        print(_summary(report, time.perf_counter() - t0), file=sys.stderr)
+    warning = _roundtrip_warning(report)
+    if warning is not None:  # also with --quiet: the file is not what was written
+        print(warning, file=sys.stderr)
+    return EXIT_OK
 
 
 def _mesh_command(args) -> int:

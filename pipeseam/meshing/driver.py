@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeseam import _options
 from pipeseam.errors import PipeseamError, require
 from pipeseam.meshing import quality as mq
 from pipeseam.meshing._patch_sides import patch_sides, solve_counts
@@ -325,8 +326,9 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         raise PipeseamError(f"{output}: unknown mesh format (use one of {', '.join(FORMATS)})")
     if counts not in ("balanced", "longest"):
         raise PipeseamError(f"counts must be 'balanced' or 'longest', got {counts!r}")
-    if size is not None and not size > 0:
-        raise PipeseamError(f"size must be positive, got {size}")
+    size = _options.positive("size", size)  # the checks every front end shares
+    min_elements = _options.count("min_elements", min_elements)
+    _options.check_outputs([], [("output", output)], make_folders=("output",))
     min_around = check_min_around(min_around)
     src = to_topods(shape)
     if structured:
@@ -339,16 +341,19 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     h = float(size) if size is not None else _default_size(model)
     cents, areas = _face_props(model)
     inp, role, patch = _roles(seam_report, len(areas), structured)
-    with tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp:
+    with (tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp,
+          _options.atomic_output(output, make_folders=True) as out_tmp):
         brep = write_shape(model, Path(tmp) / "model.brep")
-        with quiet_native_output():
-            gmsh.initialize(["", "-noenv"])
+        with quiet_native_output():  # Ctrl-C stays a KeyboardInterrupt (temp file removed)
+            gmsh.initialize(["", "-noenv"], interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
             st = _Settings(h, structured, min_elements, min_around, counts)
-            result = _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, output)
+            result = _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, out_tmp)
         finally:
             gmsh.finalize()
+    if output is not None:  # written atomically: the temporary name is not the output's
+        result.output, result.report["output"] = Path(output), str(output)
     result.shape = model
     result.seam_report = seam_report if structured else None
     loops = {f["index"]: f.get("loops") for f in seam_report["faces"]}
@@ -562,7 +567,8 @@ def mesh_file(input_path: str | Path, output_path: str | Path,
     pipeseam.occ.BRepError
         Unreadable input.
     PipeseamError
-        Unknown output format, bad size.
+        Unknown output format, bad size; :class:`~pipeseam.errors.PathError` when an
+        output would overwrite the input or its folder is missing or read-only.
     """
     import json
 
@@ -572,9 +578,8 @@ def mesh_file(input_path: str | Path, output_path: str | Path,
     if output_path.suffix.lower() not in FORMATS:
         raise PipeseamError(f"{output_path}: unknown mesh format "
                             f"(use one of {', '.join(FORMATS)})")
-    for p in (report_path, png):
-        if p is not None and not Path(p).parent.resolve().is_dir():
-            raise PipeseamError(f"{p}: the directory does not exist")
+    _options.check_outputs([input_path], [("output", output_path), ("report", report_path),
+                                           ("picture", png)], make_folders=("output",))
     min_around = check_min_around(min_around)
     res = mesh(read_shape(input_path), size=size, output=output_path, min_around=min_around)
     report = {"input": str(input_path), **res.report, "output": str(output_path),
@@ -585,10 +590,11 @@ def mesh_file(input_path: str | Path, output_path: str | Path,
     if png is not None:
         from pipeseam.render import render_mesh
 
-        render_mesh(res, png, size=png_size, title=_title(report))
+        with _options.atomic_output(png) as tmp_png:
+            render_mesh(res, tmp_png, size=png_size, title=_title(report))
         report["png"] = str(png)
     if report_path is not None:
-        Path(report_path).write_text(json.dumps(report, indent=1))
+        _options.atomic_write_text(report_path, json.dumps(report, indent=1))
     return report
 
 

@@ -213,7 +213,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _mesh_command(args)
         return _seam_command(args)
     except KeyboardInterrupt:  # outputs are written atomically: nothing half-written is left
-        print("pipeseam: interrupted; no output written", file=sys.stderr)
+        print("pipeseam: interrupted (files are written whole or not at all)", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

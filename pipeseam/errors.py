@@ -44,7 +44,21 @@ def require(module: str, extra: str):
     try:
         return importlib.import_module(module)
     except ImportError as exc:  # pragma: no cover - depends on the environment
+        if _interrupted(exc):  # Ctrl-C during a compiled module's init is no missing module
+            raise KeyboardInterrupt from exc
         raise MissingDependencyError(
             f"pipeseam needs the optional dependency {module!r} for this; "
             f"install it with: pip install 'pipeseam[{extra}]'"
         ) from exc
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was caused by a ``KeyboardInterrupt`` (pybind11 turns one raised
+    while a compiled module initialises, OCP's for instance, into an ``ImportError``)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

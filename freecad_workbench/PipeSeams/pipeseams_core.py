@@ -348,14 +348,27 @@ class SeamOptions:
     groups: bool = True
 
     def check(self) -> None:
-        """Raise :class:`PipeSeamsError` on an unknown mode/method or a negative tolerance."""
+        """Raise :class:`PipeSeamsError` on an unknown mode/method or a bad tolerance.
+
+        The tolerance is checked by pipeseam's own option check (``pipeseam._options``,
+        as in ``pipeseam seam`` and ``pipeseam.add_seams``): a positive finite number,
+        or 0 for automatic.
+        """
         if self.mode not in MODES:
             raise PipeSeamsError(f"mode must be one of {', '.join(MODES)}, not {self.mode!r}")
         if self.method not in METHODS:
             raise PipeSeamsError(
                 f"method must be one of {', '.join(METHODS)}, not {self.method!r}")
-        if not self.tolerance >= 0.0:
-            raise PipeSeamsError(f"tessellation tolerance must be >= 0, not {self.tolerance}")
+        if isinstance(self.tolerance, int | float) and self.tolerance == 0:
+            return  # automatic
+        ensure_pipeseam()
+        from pipeseam import _options
+        from pipeseam.errors import OptionError
+
+        try:
+            _options.positive("tessellation tolerance", self.tolerance)
+        except OptionError as exc:
+            raise PipeSeamsError(f"{exc} (0 = automatic)") from None
 
 
 @dataclass

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
+from pipeseam._blas import one_blas_thread
 from pipeseam.errors import MeshError, require
 
 __all__ = ["Flattening", "cut_along_path", "flatten", "lscm"]
@@ -205,6 +206,7 @@ def _areas(P: np.ndarray, F: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+@one_blas_thread
 def flatten(V: np.ndarray, F: np.ndarray, seam, *, backend: str = "scipy") -> Flattening:
     """Cut a pipe face along its seam and map it to the plane (LSCM), with its distortion.
 

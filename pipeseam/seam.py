@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pipeseam._blas import one_blas_thread
 from pipeseam.axis_field import AxisField, axis_field
 from pipeseam.cross_field import CrossField, FrameField
 from pipeseam.curvature import Curvature, principal_curvature
@@ -97,6 +98,7 @@ class Seam:
         return tm
 
 
+@one_blas_thread
 def estimate_axis_field(
     topo: MeshTopology,
     loops: list[np.ndarray],
@@ -237,6 +239,7 @@ def snapped_edge_seam(
     return guided_edge_seam(topo, circ.offset_from(circ.theta[start]), start, loops[1], axis)
 
 
+@one_blas_thread
 def solve_seam(
     vertices,
     faces,

@@ -255,7 +255,9 @@ def test_failed_write_back_is_retried_from_another_start(monkeypatch):
 
     monkeypatch.setattr(writeback, "write_seams", first_fails)
     new, report = add_seams_to_shape(fixture("hollow_pipe").shape)
-    assert len(calls) == 2 and is_valid(new)
+    # the first write, the retried face on its own, then all faces again
+    assert len(calls) == 3 and is_valid(new)
     retried = [f for f in report["faces"] if "retry" in f["evidence"].get("mesh", {})]
     assert len(retried) == 1 and retried[0]["seams"]
+    assert calls[1] == [retried[0]["index"]] and calls[2] == calls[0]
     assert "seam fit failed (test)" in retried[0]["evidence"]["mesh"]["retry"]

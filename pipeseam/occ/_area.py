@@ -20,7 +20,7 @@ from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_FORWARD, TopAbs_REVERSED
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape
 
-__all__ = ["AreaCheck", "face_area", "shape_area"]
+__all__ = ["AreaCheck", "face_area", "plain_area", "remembered", "shape_area"]
 
 _ANALYTIC = (GeomAbs_Plane, GeomAbs_Cylinder, GeomAbs_Cone, GeomAbs_Sphere, GeomAbs_Torus)
 _X, _W = np.polynomial.legendre.leggauss(8)
@@ -136,6 +136,36 @@ def shape_area(shape: TopoDS_Shape) -> float:
     return total
 
 
+def plain_area(face: TopoDS_Shape) -> float:
+    """Plain BRepGProp (fixed Gauss order): fast, and the same for identical faces.
+
+    Only a fingerprint: on faces bounded by B-spline pcurves it can be far off, even
+    negative.
+    """
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(face, props)
+    return props.Mass()
+
+
+def _fingerprint(face: TopoDS_Shape) -> tuple[float, int]:
+    """Plain area and edge count: equal for faces built the same way again (a write-back's
+    next attempt), so their slow measures can be remembered."""
+    n = 0
+    exp = TopExp_Explorer(face, TopAbs_EDGE)
+    while exp.More():
+        n += 1
+        exp.Next()
+    return plain_area(face), n
+
+
+def remembered(cache: dict, measure, face: TopoDS_Shape) -> float:
+    """``measure(face)``, remembered in ``cache`` by the face's fingerprint."""
+    key = (measure.__name__, *_fingerprint(face))
+    if key not in cache:
+        cache[key] = measure(face)
+    return cache[key]
+
+
 def _gprop_area(face) -> float:
     props = GProp_GProps()
     BRepGProp.SurfaceProperties_s(face, props, 1e-9)
@@ -161,9 +191,27 @@ class AreaCheck:
     """
 
     def __init__(self, input_faces: list, total: float, rel: float = 1e-6):
-        self.faces, self.budget = input_faces, rel * max(abs(total), 1e-300)
+        self.faces, self.total = input_faces, total
+        self.budget = rel * max(abs(total), 1e-300)
         self._fast: dict[int, float] = {}
         self._accurate: dict[int, float] = {}
+        self._new: dict = {}  # measures of new faces, by fingerprint (see remembered)
+
+    def face_change(self, index: int, new_faces: list) -> float:
+        """``|change|`` of input face ``index``'s area when replaced by ``new_faces``:
+        BRepGProp first, the accurate area where that exceeds a tenth of the budget; 0.0
+        when within it (for the write-back, so a face is dropped in the same pass)."""
+        if index not in self._fast:
+            self._fast[index] = _gprop_area(self.faces[index])
+        d = abs(sum(remembered(self._new, _gprop_area, f) for f in new_faces)
+                - self._fast[index])
+        if d <= 0.1 * self.budget:
+            return 0.0
+        if index not in self._accurate:
+            self._accurate[index] = face_area(self.faces[index])
+        d = abs(sum(remembered(self._new, face_area, f) for f in new_faces)
+                - self._accurate[index])
+        return d if d > 0.1 * self.budget else 0.0
 
     def check(self, output_faces: list, results) -> tuple[bool, dict[int, float]]:
         """``(ok, {input face: |change|})`` for a write-back's per-face ``results``
@@ -176,14 +224,16 @@ class AreaCheck:
             if len(new) == 1 and new[0].IsSame(self.faces[fr.index]):
                 continue
             replaced[fr.index] = new
-            a0 = self._fast.setdefault(fr.index, _gprop_area(self.faces[fr.index]))
-            change[fr.index] = sum(_gprop_area(f) for f in new) - a0
+            if fr.index not in self._fast:
+                self._fast[fr.index] = _gprop_area(self.faces[fr.index])
+            a0 = self._fast[fr.index]
+            change[fr.index] = sum(remembered(self._new, _gprop_area, f) for f in new) - a0
         if abs(sum(change.values())) <= self.budget and \
                 all(abs(d) <= 0.1 * self.budget for d in change.values()):
             return True, {}
         for i, d in change.items():
             if abs(d) > 0.1 * self.budget:
                 a0 = self._accurate.setdefault(i, face_area(self.faces[i]))
-                change[i] = sum(face_area(f) for f in replaced[i]) - a0
+                change[i] = sum(remembered(self._new, face_area, f) for f in replaced[i]) - a0
         blamed = {i: abs(d) for i, d in change.items() if abs(d) > 0.1 * self.budget}
         return not blamed and abs(sum(change.values())) <= self.budget, blamed

@@ -1,6 +1,6 @@
 """Measuring a written file against the shape in memory, for :mod:`.roundtrip`.
 
-Holds the face measures (plain BRepGProp as a fingerprint, adaptive BRepGProp, the
+Holds the face measures (BRepGProp to 1e-3 as a fingerprint, adaptive BRepGProp, the
 accurate ``_area.face_area``, each face's tolerance band), the failed BRepCheck statuses
 of a shape's faces, :class:`_Reference` (the shape in memory, measured once),
 :class:`_Outcome` (one file written and re-read, how it scores) and :func:`_compare`
@@ -39,13 +39,11 @@ _SEGMENTS = 16
 
 
 def _screen(face: TopoDS_Face) -> float:
-    """Plain BRepGProp (fixed Gauss order): fast, and the same for identical faces.
-
-    Only a fingerprint: on faces bounded by B-spline pcurves it can be far off, even
-    negative.
-    """
+    """A fingerprint, the same for identical faces, and the area to 1e-3 (adaptive
+    BRepGProp, as fast as its plain rule, which can be far off, even negative, on faces
+    bounded by B-spline pcurves): the unchanged faces' share of a total."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(face, props)
+    BRepGProp.SurfaceProperties_s(face, props, 1e-3)
     return props.Mass()
 
 
@@ -113,16 +111,18 @@ class _Reference:
         self.screen = [_screen(f) for f in self.faces]
         self.valid = bool(BRepCheck_Analyzer(shape).IsValid())
         self._measured: dict[tuple[int, str], float] = {}
-        # plain BRepGProp only tells identical faces (it can be far off, even negative, on
-        # faces bounded by B-spline pcurves): the areas themselves are adaptive ones
-        props = [_adaptive(f) for f in self.faces]
-        self.areas = [a for a, _ in props]
-        self.centres = [c for _, c in props]
-        for i, a in enumerate(self.areas):
-            self._measured[i, _GPROP] = a
+        self._centres: dict[int, tuple[float, float, float]] = {}
         self._band: dict[int, float] = {}
 
+    def adaptive(self, i: int) -> tuple[float, tuple[float, float, float]]:
+        """Face ``i``'s adaptive area and centre (measured when a face changed)."""
+        if i not in self._centres:
+            self._measured[i, _GPROP], self._centres[i] = _adaptive(self.faces[i])
+        return self._measured[i, _GPROP], self._centres[i]
+
     def measure(self, i: int, how: str) -> float:
+        if how == _GPROP:
+            return self.adaptive(i)[0]
         if (i, how) not in self._measured:
             self._measured[i, how] = _MEASURES[how](self.faces[i])
         return self._measured[i, how]
@@ -195,11 +195,12 @@ def _compare(ref: _Reference, back: TopoDS_Shape, out: _Outcome) -> None:
     for i, face in enumerate(faces):
         a, b = ref.screen[i], _screen(face)
         if abs(b - a) <= _UNCHANGED_REL * max(abs(a), 1e-300):
-            same += ref.areas[i]
+            same += a
         else:
             area, centre = _adaptive(faces[i])
-            pairs[i] = [ref.areas[i], area, _GPROP, max(ref.band(i), _band(faces[i])),
-                        math.dist(ref.centres[i], centre)]
+            a_ref, c_ref = ref.adaptive(i)
+            pairs[i] = [a_ref, area, _GPROP, max(ref.band(i), _band(faces[i])),
+                        math.dist(c_ref, centre)]
 
     def refine(i: int, force: bool = False) -> None:
         """Measure face ``i`` better while BRepGProp's drift could decide the outcome."""

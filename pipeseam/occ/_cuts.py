@@ -53,10 +53,31 @@ def _point(reg: Registry, key: tuple) -> np.ndarray:
     return np.array([p.X(), p.Y(), p.Z()])
 
 
-def _fit_cuts(plan: Plan, reg: Registry, tol: float, iso_extra: bool = False):
+def _fit_cut_memo(memo: dict | None, index: int, *args):
+    """:func:`fit_cut` of face ``index``, remembered in ``memo`` (failures too) across the
+    write-back's attempts on one shape, which fit the same seams again and again."""
+    if memo is None:
+        return fit_cut(*args)
+    info, points, uva, uvb, pa, pb, tol = args
+    memo = memo.setdefault("fit", {})
+    key = (index, np.ascontiguousarray(points).tobytes(), uva.tobytes(), uvb.tobytes(),
+           pa.tobytes(), pb.tobytes(), tol)
+    if key not in memo:
+        try:
+            memo[key] = fit_cut(*args)
+        except Exception as exc:  # noqa: BLE001 - the same failure next time
+            memo[key] = exc
+    if isinstance(memo[key], Exception):
+        raise memo[key]
+    return memo[key]
+
+
+def _fit_cuts(plan: Plan, reg: Registry, tol: float, iso_extra: bool = False,
+              memo: dict | None = None):
     """Fit the plan's cuts; ``iso_extra``: the extra cut of split mode ends where each
     loop crosses the seam's isoline moved by the offset (not half-way round the loop by
-    length), for loops whose parameter along the period is far from uniform."""
+    length), for loops whose parameter along the period is far from uniform; ``memo``:
+    see :func:`_fit_cut_memo`."""
     info = plan.info
     loops = info.loops + info.holes
     for cut in plan.cuts:
@@ -71,7 +92,9 @@ def _fit_cuts(plan: Plan, reg: Registry, tol: float, iso_extra: bool = False):
             near = np.zeros(2)
             uva = loop_uv(info, loops[la][pa], ta, near)
             uvb = loop_uv(info, loops[lb][pb], tb, near)
-            part.curve, part.length, _ = fit_cut(
+            part.curve, part.length, _ = _fit_cut_memo(
+                memo,
+                plan.index,
                 info,
                 part.points,
                 uva,

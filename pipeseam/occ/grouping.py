@@ -197,7 +197,7 @@ def close_on(fm: FaceMesh, poly: np.ndarray, target: np.ndarray, limit: float) -
 
 
 def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress,
-                 fixed=()):
+                 fixed=(), refined=None):
     """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
 
     Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
@@ -205,6 +205,7 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     annuli by :func:`planar_seam`. Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
     face's method, evidence, group and (on failure) note.  ``fixed``: ``(loop key,
     point)`` seam points already there (a strip region's split edges), preferred as seeds.
+    ``refined``: a dict that keeps each face's refined mesh (see ``_solve_face``).
     """
     from ..errors import MeshError, SeamError
     from . import pipeline
@@ -244,8 +245,10 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
                 seed = (ekeys.index(start_key), points[start_key])
             target = points.get(end_key) if closing and seed is not None else None
             args = (fm, role, method, next_id, seed)
-            polys, used, ev, first = pipeline._solve_face(*args, target=target) if target is not None \
-                else pipeline._solve_face(*args)
+            kw = {"refined": refined} if refined is not None else {}
+            if target is not None:
+                kw["target"] = target
+            polys, used, ev, first = pipeline._solve_face(*args, **kw)
             next_id += int(ev.get("vertices", 0))
             polys = snap_ends(fm, polys, 0.05 * _loop_spacing(fm))
             if target is not None:  # exactly where the ring began

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._blas import one_blas_thread
 from ..errors import MeshError, SeamError, require
 from ._area import AreaCheck
 from .classify import FaceRole, classify_faces
@@ -147,6 +148,7 @@ def _solve_face(
     seed: tuple[int, np.ndarray] | None = None,
     fraction: float = 0.25,
     target: np.ndarray | None = None,
+    refined: dict | None = None,
 ) -> tuple:
     """Refine and solve one pipe face.
 
@@ -154,6 +156,8 @@ def _solve_face(
     of ``role.end_loops``), where a connected face's seam ended; else the seam starts
     ``fraction`` of the way round the first end loop.  ``target``: the seam must end
     there (the closing face of a ring, see :func:`pipeseam.occ.grouping.close_on`).
+    ``refined``: refined meshes by face index, kept for the next solve of the face (a
+    retry from another start refines the same mesh again otherwise).
     A face with inner loops is solved with the core's hole filling (all loops are
     passed; the polylines are then the seam's portions, loop to loop, in order from the
     start).  Returns the polylines, the method used, the evidence and the end loop the
@@ -173,6 +177,10 @@ def _solve_face(
     else:
         refiners = [lambda o=o: refine_face_mesh(fm, first_id=next_id, **o)
                     for o in ({}, {"band": None}, {"band": None, "relax": 0})]
+    if refined is not None and fm.index in refined:
+        mesh, kept = refined[fm.index]
+        ev.update(kept)
+        refiners = []
     for refine in refiners:
         try:  # a narrow band or relaxation can fail on short or concave faces: retry
             mesh = refine()
@@ -182,6 +190,8 @@ def _solve_face(
             ev["refine_note"] = str(exc)
     if ev["refined"]:
         ev.pop("refine_note", None)
+    if refined is not None:
+        refined[fm.index] = (mesh, {k: ev[k] for k in ("refined", "refine_note") if k in ev})
     ev["_t_refine"] = time.perf_counter() - t0
     ang = min_angles_deg(mesh.vertices, mesh.faces)
     ev.update(
@@ -221,7 +231,7 @@ def _solve_face(
 
 
 def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance,
-                  input_valid, blamed, areas):
+                  input_valid, blamed, areas, memo, refined):
     """Faces whose write-back failed, or whose area changed (``blamed``): solve them again
     from another start (3/8 of a turn further round the loop, not chained to a
     neighbour) and write all again; keep the new result if it is valid and more faces
@@ -239,25 +249,36 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
     redone = {}
     for i, why in failed.items():
         try:
-            polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id, None, 0.625)
+            polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id, None, 0.625,
+                                             refined=refined)
         except (MeshError, SeamError, RefineError, ValueError):
             continue
         ev.pop("_t_refine", None)
         ev["retry"] = f"solved again from another start after: {why}"
         retry[i], redone[i] = polys, (used, ev)
+    def no_better(why: str = "no better"):
+        for i, (_, ev) in redone.items():
+            entries[i]["evidence"].setdefault("mesh", {})["retry"] = \
+                f"{ev['retry']}: {why}, the first solution kept"
+        return wr, blamed
+
     if not redone:
         return wr, blamed
-    wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance, input_valid=input_valid)
+    # the faces solved again are first written on their own (few faces: cheap); only
+    # when one of them now writes are all faces written again together
+    alone = write_seams(shape, {i: retry[i] for i in redone}, mode=mode, tolerance=tolerance,
+                        input_valid=input_valid, area_check=areas, memo=memo)
+    if not any(f.ok for f in alone.faces if f.index in redone):
+        return no_better("it fails on its own too")
+    wr2 = write_seams(shape, retry, mode=mode, tolerance=tolerance, input_valid=input_valid,
+                      area_check=areas, memo=memo)
     _, blamed2 = areas.check(faces_of(wr2.shape), wr2.faces)
 
     def score(w, bad) -> int:
         return sum(f.ok and f.index not in bad for f in w.faces if f.index in seams)
 
     if not (wr2.valid and score(wr2, blamed2) > score(wr, blamed)):
-        for i, (_, ev) in redone.items():
-            entries[i]["evidence"].setdefault("mesh", {})["retry"] = \
-                f"{ev['retry']}: no better, the first solution kept"
-        return wr, blamed
+        return no_better()
     seams.update(retry)
     for i, (used, ev) in redone.items():
         entries[i]["method"] = used
@@ -265,6 +286,7 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
     return wr2, blamed2
 
 
+@one_blas_thread
 def run_pipeline(
     shape,
     mode: str = "split",
@@ -353,8 +375,9 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     from .strips import seam_strip_regions
 
     strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
+    refined: dict = {}  # refined meshes by face, for the retry below
     seams, groups_report, t_refine, t_solve, next_id = solve_groups(
-        fms, roles, todo, method, next_id, groups, entries, report_progress, fixed)
+        fms, roles, todo, method, next_id, groups, entries, report_progress, fixed, refined)
     written = dict(seams) if mode == "split" else {
         i: p for i, p in seams.items() if roles[i].role == "pipe"}
     timings["tessellation"] = t_tess + t_refine
@@ -366,13 +389,16 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     for i in set(seams) - set(written):
         entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
     if written:
-        wr = write_seams(shape, written, mode=mode, tolerance=tolerance, input_valid=input_valid)
         areas = AreaCheck(faces_of(shape), total)
+        memo: dict = {}  # cut fits, shared by the write-backs below (one shape)
+        wr = write_seams(shape, written, mode=mode, tolerance=tolerance, input_valid=input_valid,
+                         area_check=areas, memo=memo)
         area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
         # one more round for the faces whose write failed or whose area changed: solved
         # again from another start, all written at once; then what still fails is dropped
         wr, blamed = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id,
-                                   mode, tolerance, input_valid, blamed, areas)
+                                   mode, tolerance, input_valid, blamed, areas, memo,
+                                   refined)
         seams.update(written)
         area_notes: dict[int, str] = {}
         for _ in range(2):  # faces whose area changed are kept unchanged, the rest written
@@ -382,7 +408,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
                 area_notes[i] = f"its area changed by {d:.3g} ({d / total:.2g} of the model's)"
                 written.pop(i, None)
             wr = write_seams(shape, written, mode=mode, tolerance=tolerance,
-                             input_valid=input_valid)
+                             input_valid=input_valid, area_check=areas, memo=memo)
             _, blamed = areas.check(faces_of(wr.shape), wr.faces)
         for fr in wr.faces:
             entry = entries[fr.index]

@@ -35,7 +35,6 @@ from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE  # noqa: E402
 from OCP.TopExp import TopExp, TopExp_Explorer  # noqa: E402
 from OCP.TopoDS import TopoDS, TopoDS_Shape  # noqa: E402
 from OCP.TopTools import (  # noqa: E402
-    TopTools_IndexedDataMapOfShapeListOfShape,
     TopTools_IndexedMapOfShape,
     TopTools_MapOfShape,
 )
@@ -103,16 +102,16 @@ def _is_plane(face) -> bool:
     return BRepAdaptor_Surface(TopoDS.Face_s(face)).GetType() == _T.GeomAbs_Plane
 
 
-def _planar_edges(shape: TopoDS_Shape, faces: TopTools_IndexedMapOfShape) -> TopTools_MapOfShape:
+def _planar_edges(faces: TopTools_IndexedMapOfShape) -> TopTools_MapOfShape:
     """Edges whose faces are all planar: kept, so planar faces are never merged."""
-    planar = [_is_plane(faces.FindKey(i)) for i in range(1, faces.Extent() + 1)]
-    ef = TopTools_IndexedDataMapOfShapeListOfShape()
-    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, ef)
+    planar, curved = TopTools_IndexedMapOfShape(), TopTools_IndexedMapOfShape()
+    for i in range(1, faces.Extent() + 1):  # the edges of planar and of other faces
+        face = faces.FindKey(i)
+        TopExp.MapShapes_s(face, TopAbs_EDGE, planar if _is_plane(face) else curved)
     keep = TopTools_MapOfShape()
-    for i in range(1, ef.Extent() + 1):
-        idx = [faces.FindIndex(f) for f in ef.FindFromIndex(i)]
-        if idx and all(planar[k - 1] for k in idx):
-            keep.Add(ef.FindKey(i))
+    for i in range(1, planar.Extent() + 1):
+        if not curved.Contains(planar.FindKey(i)):
+            keep.Add(planar.FindKey(i))
     return keep
 
 
@@ -179,7 +178,7 @@ def merge_same_surface(shape: TopoDS_Shape, area_check=None,
     n = before.Extent()
     if n < 2:
         return _identity(shape, n)
-    keep = _planar_edges(shape, before)
+    keep = _planar_edges(before)
     for _ in range(2):  # the second pass keeps apart what did not become a pipe surface
         try:
             usd = ShapeUpgrade_UnifySameDomain(shape, True, True, False)

@@ -283,7 +283,7 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
             raise BRepError(plain.error if plain.error.startswith(str(path))
                             else f"{path}: {plain.error}")
         best = plain
-        if heal and (not plain.ok(ref) or plain.changes):
+        if heal and not plain.ok(ref):  # faces changed within their tolerance only: ok
             best = _heal(ref, shape, path, plain, attempts)
         mode = _file_mode(path)
         os.chmod(best.tmp, mode)
@@ -322,11 +322,6 @@ def _heal(ref: _Reference, shape: TopoDS_Shape, path: Path, plain: _Outcome,
         return best.ok(ref)
 
     step = _kind(path) == "step"
-    if plain.ok(ref):  # only faces changed within their tolerance: one writer setting
-        if step and plain.changes:
-            name = next(iter(_STEP_VARIANTS))
-            consider(name, lambda: (shape, name), plain, _STEP_VARIANTS[name])
-        return best
     # 1. topology: the file re-reads invalid or with other faces
     if not plain.valid or plain.faces_read != len(ref.faces):
         if consider("merge-shared-vertex-wires", lambda: _heal_shared_vertices(shape), plain):

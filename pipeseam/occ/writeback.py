@@ -46,6 +46,7 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from ._area import remembered
 from ._cutfit import fit_cut
 from ._cuts import _fit_cuts, _register_cuts
 from ._faceplan import (
@@ -125,11 +126,18 @@ def _index_map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
 
 
 def _area(face: TopoDS_Shape) -> float:
-    """A face's area for the write-back's 1e-4 guard (BRepGProp, adaptive: its plain
-    Gauss rule is off by more than that on cylinders with holes)."""
+    """A face's area for the write-back's 1e-4 guard (BRepGProp, adaptive to 1e-6: its
+    plain Gauss rule is off by more than 1e-4 on cylinders with holes)."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(face, props, 1e-9)
+    BRepGProp.SurfaceProperties_s(face, props, 1e-6)
     return props.Mass()
+
+
+def _input_area(areas: dict[int, float], idx: int, face: TopoDS_Shape) -> float:
+    """An input face's :func:`_area`, measured once over all attempts."""
+    if idx not in areas:
+        areas[idx] = _area(face)
+    return areas[idx]
 
 
 def default_tolerance(shape: TopoDS_Shape) -> float:
@@ -181,9 +189,21 @@ def _why(exc: BaseException) -> str:
     return text if isinstance(exc, WriteBackError) and text else f"{type(exc).__name__}: {text}"
 
 
+def _area_failure(area_check, idx: int, new: list, what: str = "its area") -> None:
+    """Raise when ``area_check`` (an ``_area.AreaCheck`` or None) finds that replacing
+    face ``idx`` by ``new`` changes the model's area by more than its share."""
+    d = area_check.face_change(idx, new) if area_check is not None else 0.0
+    if d:
+        raise WriteBackError(f"{what} changed by {d:.3g} "
+                             f"({d / max(abs(area_check.total), 1e-300):.2g} of the model's)")
+
+
 def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge,
-             iso_extra=frozenset()):
-    """One write-back pass; returns (new shape, replacements, plans) and the new failures."""
+             iso_extra=frozenset(), memo=None, area_check=None):
+    """One write-back pass; returns (new shape, replacements, plans) and the new failures.
+    ``memo`` remembers cut fits and new faces' areas across passes; ``area_check`` (``_area.AreaCheck``) fails
+    a face whose area changes by more than its share of the model's budget."""
+    memo = {} if memo is None else memo
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
         excluded.add(idx)
@@ -204,7 +224,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
     _register_cuts(plans, reg, mode, tol)
     for plan in plans.values():
         try:
-            _fit_cuts(plan, reg, tol, plan.index in iso_extra)
+            _fit_cuts(plan, reg, tol, plan.index in iso_extra, memo)
         except _errors() as exc:
             failed[plan.index] = f"seam fit failed: {_why(exc)}"
     if failed:
@@ -239,10 +259,11 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = build_face(plan, reg, pieces)
             if not all(valid_after_repair(f, 0.1 * tol) for f in new):
                 raise WriteBackError("the seamed face is not valid")
-            a0 = areas.setdefault(plan.index, _area(plan.info.face))
-            a1 = sum(_area(f) for f in new)
+            a0 = _input_area(areas, plan.index, plan.info.face)
+            a1 = sum(remembered(memo.setdefault("area", {}), _area, f) for f in new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
+            _area_failure(area_check, plan.index, new)
             replace[plan.index + 1] = new
         except _errors() as exc:
             failed[plan.index] = f"write-back failed: {_why(exc)}"
@@ -260,9 +281,11 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = rebuild_face_edges(face, edges, pieces, alias)
             if not valid_after_repair(new, 0.1 * tol):
                 raise WriteBackError(f"neighbouring face {g} became invalid")
-            a0, a1 = areas.setdefault(g, _area(face)), _area(new)
+            a0 = _input_area(areas, g, face)
+            a1 = remembered(memo.setdefault("area", {}), _area, new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
                 raise WriteBackError(f"neighbouring face {g} changed its area")
+            _area_failure(area_check, g, [new], f"neighbouring face {g}'s area")
             replace[g + 1] = [new]
         except _errors() as exc:
             for idx in pieces:
@@ -303,6 +326,8 @@ def write_seams(
     mode: str = "split",
     tolerance: float | None = None,
     input_valid: bool | None = None,
+    area_check=None,
+    memo: dict | None = None,
 ) -> WriteResult:
     """Write solved seams into a shape as edges.
 
@@ -322,6 +347,13 @@ def write_seams(
         split points closer than this are merged. Default 1e-3 of the model size.
     input_valid : bool, optional
         Whether ``shape`` passes ``BRepCheck_Analyzer`` (checked here when not given).
+    area_check : pipeseam.occ._area.AreaCheck, optional
+        The model's area budget: a face whose write-back changes the area by more than
+        its share fails like a face that cannot be built (default: only the 1e-4
+        relative guard of each face).
+    memo : dict, optional
+        Cut fits and areas remembered across calls on the same ``shape`` (a retry that changes
+        some seams fits only those again); default: across this call's attempts only.
 
     Returns
     -------
@@ -346,13 +378,14 @@ def write_seams(
     no_merge: set[int] = set()  # faces whose loops' arcs are not merged into one edge
     iso_extra: set[int] = set()  # faces whose extra cut ends on the isoline crossings
     free_before: list[int] = []  # counted once, when a combined shape is first invalid
+    memo = {} if memo is None else memo  # cut fits and areas, the same in every attempt
 
     def valid_with(subset: set[int], planned: set[int]) -> bool:
         """Whether the shape is valid with only ``subset`` of the ``planned`` faces seamed
         (faces that fail on their own on the way are noted and left out)."""
         while True:
             trial, bad = _attempt(shape, maps, seams, mode, tol, excluded | (planned - subset),
-                                  notes, areas, no_merge, iso_extra)
+                                  notes, areas, no_merge, iso_extra, memo, area_check)
             if trial is None:
                 notes.update(bad)
                 excluded.update(bad)
@@ -363,7 +396,7 @@ def write_seams(
     for _ in range(3 * len(seams) + 4):
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas,
-                                     no_merge, iso_extra)
+                                     no_merge, iso_extra, memo, area_check)
         except _errors() as exc:  # a bug or an OCCT failure outside a face: keep them all
             built, failed = None, {i: f"write-back failed: {_why(exc)}" for i in seams if seams[i]}
             notes.update(failed)

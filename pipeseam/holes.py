@@ -139,17 +139,27 @@ def _flip_fill(V: np.ndarray, F: np.ndarray, fill: np.ndarray, passes: int = 10)
     already and never fold the pair over. ``F`` is changed in place; returns the flip count.
     """
     total = 0
+    n = len(V)
+    sub = np.flatnonzero(fill)  # the passes work on the fill's triangles alone
+    G = F[sub]
+    # edges of the other triangles between fill vertices: a flip must not make one again
+    rest = F[~fill]
+    he = np.sort(np.stack([rest, np.roll(rest, -1, axis=1)], axis=-1).reshape(-1, 2), axis=1)
+    inside = np.zeros(n, bool)
+    inside[G.ravel()] = True
+    he = he[inside[he].all(1)]
+    rest_keys = he[:, 0] * n + he[:, 1]
     for _ in range(passes):
-        topo = MeshTopology(V, F)
+        topo = MeshTopology(V, G)
         ef = topo.edge_faces
-        e = np.flatnonzero((ef >= 0).all(1) & fill[np.maximum(ef, 0)].all(1))
+        e = np.flatnonzero((ef >= 0).all(1))
         if not len(e):
             break
         f1, f2 = ef[e, 0], ef[e, 1]
         k = np.argmax(topo.face_edges[f1] == e[:, None], axis=1)
-        a, b, c = (F[f1, (k + q) % 3] for q in range(3))
-        d = F[f2].sum(1) - a - b
-        old = np.stack([F[f1], F[f2]], axis=1)
+        a, b, c = (G[f1, (k + q) % 3] for q in range(3))
+        d = G[f2].sum(1) - a - b
+        old = np.stack([G[f1], G[f2]], axis=1)
         new = np.stack([np.c_[c, a, d], np.c_[d, b, c]], axis=1)
         gain = _min_angles(V[new.reshape(-1, 3)]).reshape(-1, 2).min(1) - _min_angles(
             V[old.reshape(-1, 3)]
@@ -157,8 +167,7 @@ def _flip_fill(V: np.ndarray, F: np.ndarray, fill: np.ndarray, passes: int = 10)
         nrm = np.cross(V[new[:, :, 1]] - V[new[:, :, 0]], V[new[:, :, 2]] - V[new[:, :, 0]])
         ref = topo.face_normals_unnormalized[f1] + topo.face_normals_unnormalized[f2]
         fold = ((nrm * ref[:, None]).sum(2) <= 0).any(1) | ((nrm[:, 0] * nrm[:, 1]).sum(1) <= 0)
-        n = len(V)
-        ekeys = topo.edges[:, 0] * n + topo.edges[:, 1]
+        ekeys = np.r_[topo.edges[:, 0] * n + topo.edges[:, 1], rest_keys]
         nkey = np.minimum(c, d) * n + np.maximum(c, d)
         ok = (gain > 1e-3) & ~fold & ~np.isin(nkey, ekeys)
         if not ok.any():
@@ -170,8 +179,9 @@ def _flip_fill(V: np.ndarray, F: np.ndarray, fill: np.ndarray, passes: int = 10)
         won[first] = True
         pick = cand[won[: len(cand)] & won[len(cand) :]]
         pick = pick[np.unique(nkey[pick], return_index=True)[1]]
-        F[f1[pick]], F[f2[pick]] = new[pick, 0], new[pick, 1]
+        G[f1[pick]], G[f2[pick]] = new[pick, 0], new[pick, 1]
         total += len(pick)
+    F[sub] = G
     return total
 
 

@@ -488,11 +488,6 @@ def test_cli_ctrl_c_leaves_no_output(command, tmp_path):
     _no_temporaries(tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "pipeseam.occ.roundtrip.write_checked leaves its temporary file (.NAME.XXXX.step) when "
-    "interrupted in the write or the re-read: _attempt makes the temporary before the "
-    "outcome is registered in `attempts`, which the cleanup walks; the output and the "
-    "input are intact"))
 def test_interrupt_while_writing_the_seamed_model(files, tmp_path, monkeypatch):
     """KeyboardInterrupt after half the file is written (the CLI's code path)."""
     from pipeseam.cli import seam_file

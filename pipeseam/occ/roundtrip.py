@@ -178,6 +178,10 @@ def _attempt(ref: _Reference, shape: TopoDS_Shape, path: Path, healed: list[str]
     except Exception as exc:  # a heal that fails is recorded, not raised
         msg = " ".join(str(exc).replace(str(out.tmp), str(path)).split())
         out.error = msg or type(exc).__name__
+    except BaseException:  # an interrupt: the caller never sees this temporary
+        with contextlib.suppress(OSError):
+            out.tmp.unlink()
+        raise
     return out
 
 

@@ -10,7 +10,8 @@ spanning a full period in one direction with two loops:
 spent per stage: reading the STEP file, recognition (merging faces on one surface),
 tessellation (with the pipe faces' refinement), solving, write-back, and the
 re-read check of the written file (:func:`pipeseam.occ.roundtrip.write_checked`).
-The fastest of ``--repeat`` runs is shown.
+The fastest of ``--repeat`` runs is shown. ``cpu s`` is the process's CPU time over the
+same stages (all threads): on a busy machine it tells what the wall-clock total does not.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ STAGES = ("read", "recognition", "tessellation", "solving", "writeback", "reread
 
 
 def bench(path: Path, mode: str, tmp: Path) -> dict:
+    c0 = time.process_time()
     t0 = time.perf_counter()
     shape = read_shape(path)
     t_read = time.perf_counter() - t0
@@ -41,11 +43,13 @@ def bench(path: Path, mode: str, tmp: Path) -> dict:
     t1 = time.perf_counter()
     rt = write_checked(res.shape, tmp / f"{path.stem}_out.step")
     t_check = time.perf_counter() - t1
+    cpu = time.process_time() - c0
     faces = res.report["faces"]
     surfaces = pipe_surfaces(shape)
     unseamed = [m for m in surfaces if not any(faces[i]["seams"] for i in m)]
     row = {"read": t_read, "reread": t_check, **res.timings}
     row["total"] = sum(row[s] for s in STAGES)
+    row["cpu"] = cpu
     row.update(faces=len(faces_of(shape)), surfaces=len(surfaces),
                seamed=len(surfaces) - len(unseamed), valid=res.report["valid"],
                file_ok=rt.ok, notes=sorted({faces[m[0]]["note"] for m in unseamed}))
@@ -65,10 +69,11 @@ def main(argv: list[str] | None = None) -> int:
             runs = [bench(DATA / f"{name}.step", args.mode, Path(tmp)) for _ in range(args.repeat)]
             rows.append((name, min(runs, key=lambda r: r["total"])))
     head = (["model", "faces", "pipe surfaces", "seamed"] + [f"{s} s" for s in STAGES]
-            + ["total s", "valid", "file re-reads"])
+            + ["total s", "cpu s", "valid", "file re-reads"])
     table = [[name, str(r["faces"]), str(r["surfaces"]), str(r["seamed"])]
              + [f"{r[s]:.2f}" for s in STAGES]
-             + [f"{r['total']:.2f}", str(r["valid"]), str(r["file_ok"])] for name, r in rows]
+             + [f"{r['total']:.2f}", f"{r['cpu']:.2f}", str(r["valid"]), str(r["file_ok"])]
+             for name, r in rows]
     n = sum(r["surfaces"] for _, r in rows)
     s = sum(r["seamed"] for _, r in rows)
     print(f"mode: {args.mode}")

@@ -9,13 +9,18 @@ through the pipeline's per-face solver.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import time
 from collections.abc import Hashable
+from concurrent import futures
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import require
 from ..groups import Group, GroupFace, SeedCandidate, choose_seed, seam_order, split_groups
+from ._pool import pool
 from .classify import FaceRole
 from .tessellate import FaceMesh
 
@@ -196,44 +201,67 @@ def close_on(fm: FaceMesh, poly: np.ndarray, target: np.ndarray, limit: float) -
     return out
 
 
-def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress,
-                 fixed=(), refined=None):
-    """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
+#: The refined mesh of face ``i`` numbers its new nodes from ``first id + i * ID_STRIDE``:
+#: the same ids whichever process solves the face, in whatever order.
+ID_STRIDE = 1 << 26
 
-    Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
-    the module at call time), seeded where its neighbour's seam ended; near-planar
-    annuli by :func:`planar_seam`. Returns ``(seams, groups_report, t_refine, t_solve, next_id)``; ``entries`` get each
-    face's method, evidence, group and (on failure) note.  ``fixed``: ``(loop key,
-    point)`` seam points already there (a strip region's split edges), preferred as seeds.
-    ``refined``: a dict that keeps each face's refined mesh (see ``_solve_face``).
-    """
-    from ..errors import MeshError, SeamError
-    from . import pipeline
-    from .refine import RefineError
 
-    gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
-    by_id = {g.index: g for g in gfs}
-    groups = split_groups(gfs, others) if use_groups else []
-    in_group = {i for g in groups for i in g.faces}
-    solo = [i for i in todo if i not in in_group]
-    seams: dict[int, list[np.ndarray]] = {}
-    points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
-    existing: list[tuple[frozenset, np.ndarray]] = list(fixed)  # seam points (holes too)
-    report: list[dict] = []
-    t_refine = t_solve = 0.0
-    done = 0
+@dataclass
+class _Context:
+    """What every solve reads (the workers of a pool see it as it was when forked)."""
 
-    def solve(i, start_key=None, end_key=None, closing=False):
-        nonlocal t_refine, t_solve, next_id, done
-        report_progress("solve", done, len(todo))
-        fm, entry, role = fms[i], entries[i], roles[i]
+    fms: list
+    roles: list
+    method: str
+    first_id: int
+    entries: list
+    gfs: list
+    by_id: dict
+    keep_refined: bool
+
+
+@dataclass
+class _Outcome:
+    """What solving one group (or one face on its own) gives."""
+
+    seams: dict = field(default_factory=dict)
+    entries: dict = field(default_factory=dict)  # face -> its report entry, updated
+    existing: list = field(default_factory=list)  # seam points it left on loops
+    refined: dict = field(default_factory=dict)  # face -> (mesh without .face, evidence)
+    seed: np.ndarray | None = None
+    t_refine: float = 0.0
+    t_solve: float = 0.0
+    pipes: int = 0
+
+
+class _Solver:
+    """Solves faces one after the other, each seeded where its neighbour's seam ended."""
+
+    def __init__(self, ctx: _Context, existing: list):
+        self.ctx, self.out = ctx, _Outcome()
+        self.points: dict[frozenset, np.ndarray] = {}  # loop -> where the seams meet it
+        self.existing = existing
+
+    def entry(self, i: int) -> dict:
+        if i not in self.out.entries:
+            self.out.entries[i] = copy.deepcopy(self.ctx.entries[i])
+        return self.out.entries[i]
+
+    def solve(self, i, start_key=None, end_key=None, closing=False):
+        from ..errors import MeshError, SeamError
+        from . import pipeline
+        from .refine import RefineError
+
+        ctx, out = self.ctx, self.out
+        points = self.points
+        fm, entry, role = ctx.fms[i], self.entry(i), ctx.roles[i]
         keys = loop_keys(fm)
         t1 = time.perf_counter()
         try:
             if role.role != "pipe":  # a near-planar annulus: straight across (8.4)
                 end = keys.index(end_key)
                 poly = planar_seam(fm, end, points[start_key], points.get(end_key))
-                seams[i] = [poly]
+                out.seams[i] = [poly]
                 points.setdefault(end_key, poly[-1])
                 entry["method"] = "straight"
                 entry["evidence"]["mesh"] = {"seam": "straight to the opposite loop (8.4)"}
@@ -244,12 +272,14 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
             if start_key in points:
                 seed = (ekeys.index(start_key), points[start_key])
             target = points.get(end_key) if closing and seed is not None else None
-            args = (fm, role, method, next_id, seed)
-            kw = {"refined": refined} if refined is not None else {}
+            args = (fm, role, ctx.method, ctx.first_id + i * ID_STRIDE, seed)
+            refined: dict = {}
+            kw = {"refined": refined} if ctx.keep_refined else {}
             if target is not None:
                 kw["target"] = target
             polys, used, ev, first = pipeline._solve_face(*args, **kw)
-            next_id += int(ev.get("vertices", 0))
+            for k, (mesh, kept) in refined.items():  # without its OCCT face: picklable
+                out.refined[k] = (dataclasses.replace(mesh, face=None), kept)
             polys = snap_ends(fm, polys, 0.05 * _loop_spacing(fm))
             if target is not None:  # exactly where the ring began
                 polys[-1][-1] = target
@@ -259,42 +289,130 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
             for poly in polys:  # portions: their ends on the holes' loops
                 for p in (poly[0], poly[-1]):
                     d = [_loop_distance(fm, q, p) for q in range(len(keys))]
-                    existing.append((keys[int(np.argmin(d))], p))
+                    self.existing.append((keys[int(np.argmin(d))], p))
+                    out.existing.append((keys[int(np.argmin(d))], p))
         except (MeshError, SeamError, RefineError, ValueError) as exc:
             entry["note"] = f"seam not solved: {exc}"
-            t_solve += time.perf_counter() - t1
+            out.t_solve += time.perf_counter() - t1
             return
         finally:
             if role.role == "pipe":
-                done += 1
+                out.pipes += 1
         t_ref = ev.pop("_t_refine")
-        t_refine += t_ref
-        t_solve += time.perf_counter() - t1 - t_ref
+        out.t_refine += t_ref
+        out.t_solve += time.perf_counter() - t1 - t_ref
         entry["method"] = used
         entry["evidence"]["mesh"] = ev
-        seams[i] = polys
+        out.seams[i] = polys
 
-    for group in groups:
-        if not any(by_id[i].needs_seam for i in group.faces):
-            continue
-        cands = seed_candidates(group, by_id, fms, existing)
-        seed = cands[choose_seed(cands)]
-        points.setdefault(seed.loop, seed.point)
-        report.append({"faces": list(group.faces), "kind": group.kind,
-                       "seed": [float(x) for x in seed.point]})
-        for i in group.faces:
-            entries[i]["group"] = len(report) - 1
-        for step in seam_order(gfs, group, seed.loop):
-            if step.start not in points:  # the face before failed: a fresh start here
-                if roles[step.face].role != "pipe":
-                    entries[step.face]["note"] = "no seam point on either loop (a neighbour failed)"
-                    continue
-            solve(step.face, step.start, step.end, step.closing)
-    for i in solo:
-        entries[i]["group"] = None
-        solve(i)
+
+def _group_task(ctx: _Context, group: Group, existing: list) -> _Outcome:
+    """Seam one group from its seed (``existing``: the seam points already on its loops)."""
+    solver = _Solver(ctx, list(existing))
+    cands = seed_candidates(group, ctx.by_id, ctx.fms, existing)
+    seed = cands[choose_seed(cands)]
+    solver.points.setdefault(seed.loop, seed.point)
+    solver.out.seed = seed.point
+    for step in seam_order(ctx.gfs, group, seed.loop):
+        if step.start not in solver.points:  # the face before failed: a fresh start here
+            if ctx.roles[step.face].role != "pipe":
+                solver.entry(step.face)["note"] = "no seam point on either loop (a neighbour failed)"
+                continue
+        solver.solve(step.face, step.start, step.end, step.closing)
+    return solver.out
+
+
+def _face_task(ctx: _Context, i: int) -> _Outcome:
+    """Seam a face that is in no group."""
+    solver = _Solver(ctx, [])
+    solver.solve(i)
+    return solver.out
+
+
+def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress,
+                 fixed=(), refined=None, jobs=1):
+    """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
+
+    Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
+    the module at call time), seeded where its neighbour's seam ended; near-planar
+    annuli by :func:`planar_seam`. Returns ``(seams, groups_report, t_refine, t_solve,
+    next_id)``; ``entries`` get each face's method, evidence, group and (on failure)
+    note.  ``fixed``: ``(loop key, point)`` seam points already there (a strip region's
+    split edges), preferred as seeds.  ``refined``: a dict that keeps each face's refined
+    mesh (see ``_solve_face``).
+
+    ``jobs``: processes for the groups and the faces on their own (:mod:`._pool`).  A
+    group waits only for the groups before it that left seam points on its loops; each
+    face numbers its new nodes by its index (:data:`ID_STRIDE`); so the result is the
+    same for every ``jobs``.
+    """
+    gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
+    by_id = {g.index: g for g in gfs}
+    groups = split_groups(gfs, others) if use_groups else []
+    in_group = {i for g in groups for i in g.faces}
+    solo = [i for i in todo if i not in in_group]
+    active = [g for g in groups if any(by_id[i].needs_seam for i in g.faces)]
+    ctx = _Context(fms, roles, method, next_id, entries, gfs, by_id, refined is not None)
+    # a group reads the seam points on its free and internal loops; it leaves some on
+    # any loop of its faces: it waits for the groups before it that write what it reads
+    reads = [set(g.free) | set(g.internal) for g in active]
+    writes = [{k for i in g.faces for k in by_id[i].loops} for g in active]
+    deps = [{j for j in range(k) if writes[j] & reads[k]} for k in range(len(active))]
+    outcomes: dict[tuple[str, int], _Outcome] = {}
+    done = 0
+    report_progress("solve", 0, len(todo))
+    with pool(jobs, ctx, len(active) + len(solo)) as workers:
+        running: dict = {}
+
+        def seen_before(k: int) -> list:
+            """``fixed`` and the seam points of the groups before ``k``, in their order,
+            on group ``k``'s loops (what a serial run would have when it gets there)."""
+            pts = list(fixed)
+            for j in range(k):
+                pts.extend(outcomes["group", j].existing if j in deps[k] else [])
+            return [(key, p) for key, p in pts if key in reads[k]]
+
+        def submit_ready():
+            for k in range(len(active)):
+                key = ("group", k)
+                if key not in outcomes and key not in running.values() and \
+                        all(("group", j) in outcomes for j in deps[k]):
+                    running[workers.submit(_group_task, active[k], seen_before(k))] = key
+
+        submit_ready()
+        for i in solo:
+            running[workers.submit(_face_task, i)] = ("face", i)
+        while running:
+            fut = next(iter(futures.as_completed(list(running))))
+            key = running.pop(fut)
+            outcomes[key] = fut.result()
+            done += outcomes[key].pipes
+            report_progress("solve", done, len(todo))
+            submit_ready()
+    seams: dict[int, list[np.ndarray]] = {}
+    report: list[dict] = []
+    t_refine = t_solve = 0.0
+    order = [("group", k) for k in range(len(active))] + [("face", i) for i in solo]
+    for key in order:
+        out = outcomes[key]
+        seams.update(out.seams)
+        for i, entry in out.entries.items():
+            entries[i].clear()
+            entries[i].update(entry)
+        for i, (mesh, kept) in out.refined.items():
+            refined[i] = (dataclasses.replace(mesh, face=fms[i].face), kept)
+        t_refine += out.t_refine
+        t_solve += out.t_solve
+        if key[0] == "group":
+            g = active[key[1]]
+            report.append({"faces": list(g.faces), "kind": g.kind,
+                           "seed": [float(x) for x in out.seed]})
+            for i in g.faces:
+                entries[i]["group"] = len(report) - 1
+        else:
+            entries[key[1]]["group"] = None
     report_progress("solve", len(todo), len(todo))
-    return seams, report, t_refine, t_solve, next_id
+    return seams, report, t_refine, t_solve, next_id + ID_STRIDE * len(fms)
 
 
 def _loop_spacing(fm: FaceMesh) -> float:

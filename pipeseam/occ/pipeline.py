@@ -297,6 +297,7 @@ def run_pipeline(
     progress: Progress | None = None,
     tolerance: float | None = None,
     groups: bool = True,
+    jobs: int = 1,
 ) -> PipelineResult:
     """:func:`add_seams_to_shape` with the time spent in each stage.
 
@@ -322,7 +323,7 @@ def run_pipeline(
     if faces is not None:
         faces = sorted({merge.region_of[int(i)] for i in faces})
     res = _run_merged(merge.shape, mode, method, linear_deflection, angular_deflection,
-                      faces, progress, tolerance, groups, input_valid, total)
+                      faces, progress, tolerance, groups, input_valid, total, jobs)
     res.timings = {"recognition": t_merge, **res.timings}
     unchanged = merge.merged and res.shape.IsSame(merge.shape)
     if unchanged:  # nothing was written: hand back the input itself, not the merged copy
@@ -332,7 +333,8 @@ def run_pipeline(
 
 
 def _run_merged(shape, mode, method, linear_deflection, angular_deflection, faces, progress,
-                tolerance, groups, input_valid: bool, total: float) -> PipelineResult:
+                tolerance, groups, input_valid: bool, total: float,
+                jobs: int = 1) -> PipelineResult:
     """The pipeline on a shape whose split surfaces are already merged (valid as the
     input is: ``input_valid``; ``total``: its area, roughly)."""
     from .writeback import write_seams
@@ -377,7 +379,8 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
     refined: dict = {}  # refined meshes by face, for the retry below
     seams, groups_report, t_refine, t_solve, next_id = solve_groups(
-        fms, roles, todo, method, next_id, groups, entries, report_progress, fixed, refined)
+        fms, roles, todo, method, next_id, groups, entries, report_progress, fixed, refined,
+        jobs)
     written = dict(seams) if mode == "split" else {
         i: p for i, p in seams.items() if roles[i].role == "pipe"}
     timings["tessellation"] = t_tess + t_refine
@@ -468,6 +471,7 @@ def add_seams_to_shape(
     progress: Progress | None = None,
     tolerance: float | None = None,
     groups: bool = True,
+    jobs: int = 1,
 ) -> tuple[object, dict]:
     """Put an axially aligned seam on every pipe face of a shape.
 
@@ -497,6 +501,9 @@ def add_seams_to_shape(
         one seed point so that consecutive seams meet on their shared loops (a ring's
         last seam ends where its first began); annuli get a straight seam across
         (written in ``split`` mode only).  ``False``: each pipe face on its own.
+    jobs : int
+        Processes solving the groups (and the faces in no group) side by side; the
+        result is the same for every value (see :func:`pipeseam.occ.grouping.solve_groups`).
 
     Returns
     -------
@@ -519,6 +526,6 @@ def add_seams_to_shape(
     """
     res = run_pipeline(
         shape, mode, method, linear_deflection, angular_deflection, faces, progress, tolerance,
-        groups,
+        groups, jobs,
     )
     return res.shape, res.report

@@ -1,0 +1,83 @@
+"""A process pool for the pipeline's independent solves (``jobs``), or none.
+
+The face meshes hold OCCT objects, which cannot be pickled: the workers are forked
+after the parent has set the context (:func:`pool`), so they see it as it is; only
+plain results (arrays, dicts) travel back.  With ``jobs == 1``, where ``fork`` is not
+available (Windows) or inside a daemonic process (a Dask worker, a pool's own worker),
+tasks run in this process, one after the other, through the same interface.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any
+
+__all__ = ["default_jobs", "pool"]
+
+_CONTEXT: Any = None  # what the forked workers see (set before they are forked)
+
+
+def default_jobs() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _can_fork() -> bool:
+    return ("fork" in multiprocessing.get_all_start_methods()
+            and not multiprocessing.current_process().daemon)
+
+
+def _call(fn: Callable, args: tuple) -> Any:
+    return fn(_CONTEXT, *args)
+
+
+class _Inline:
+    """Runs each task at once in this process (the ``jobs == 1`` pool)."""
+
+    def __init__(self, context: Any):
+        self.context = context
+
+    def submit(self, fn: Callable, *args) -> Future:
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(self.context, *args))
+        except BaseException as exc:  # noqa: BLE001 - raised again by result()
+            if not isinstance(exc, Exception):
+                raise
+            fut.set_exception(exc)
+        return fut
+
+
+class _Forked:
+    """``fn(context, *args)`` in forked worker processes."""
+
+    def __init__(self, executor: ProcessPoolExecutor):
+        self.executor = executor
+
+    def submit(self, fn: Callable, *args) -> Future:
+        return self.executor.submit(_call, fn, args)
+
+
+@contextlib.contextmanager
+def pool(jobs: int, context: Any, tasks: int) -> Iterator[_Inline | _Forked]:
+    """A pool whose tasks ``fn(context, *args)`` see ``context``; at most ``jobs``
+    processes, no more than ``tasks``; in this process when that is one."""
+    global _CONTEXT
+    n = min(int(jobs), int(tasks))
+    if n <= 1 or not _can_fork():
+        yield _Inline(context)
+        return
+    _CONTEXT = context
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
+    try:
+        yield _Forked(executor)
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+        _CONTEXT = None

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PatchSides", "patch_sides", "solve_counts"]
+__all__ = ["PatchSides", "patch_sides", "raisable_classes", "solve_counts"]
 
 
 @dataclass
@@ -106,6 +106,17 @@ def _classes(patches: list[PatchSides]) -> dict[int, int]:
             if len(p.sides[a]) == 1 and len(p.sides[b]) == 1:
                 parent[find(p.sides[a][0])] = find(p.sides[b][0])
     return {c: find(c) for c in list(parent)}
+
+
+def raisable_classes(patches: list[PatchSides]) -> list[list[int]]:
+    """Classes of curves linked through opposite single-curve sides that can all be
+    given one more element without unbalancing a patch: none of their curves is part
+    of a side of several curves."""
+    multi = {c for p in patches for side in p.sides if len(side) > 1 for c in side}
+    members: dict[int, list[int]] = {}
+    for c, r in _classes(patches).items():
+        members.setdefault(r, []).append(c)
+    return [sorted(cs) for cs in members.values() if not multi & set(cs)]
 
 
 def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: float,

@@ -6,8 +6,13 @@ file only, never by pointer).  Every pipe patch is meshed transfinite and recomb
 a structured quad grid.  Node counts are solved globally so that the mesh is
 conforming: the curves that must carry the same number of nodes (opposite sides of
 each patch) form equivalence classes, and each class gets ``round(longest / size)``
-elements.  The other faces are meshed with gmsh's quad algorithm (Frontal-Delaunay for
-quads, recombined), their boundary nodes fixed by the same curves.
+elements.  The other faces (:mod:`pipeseam.meshing._free_faces`): four-sided ones with
+corners of 40-140 degrees (half annuli, rectangles) are transfinite too, their sides in
+the same count classes; the rest get gmsh's Frontal-Delaunay for quads with Blossom
+recombination, every curve's count chosen so that each face has an even number of
+boundary edges (all quads possible); a face that still has triangles, inverted elements
+or minSICN below 0.6 is meshed again with other algorithms and keeps the best (so is a
+pipe patch with inverted elements).
 
 ``structured=False`` is the anchor: gmsh alone on the unseamed model, quasi-structured
 quads (``Mesh.Algorithm = 11``, ``Mesh.RecombineAll = 1``).
@@ -27,7 +32,14 @@ import numpy as np
 from pipeseam import _options
 from pipeseam.errors import PipeseamError, require
 from pipeseam.meshing import quality as mq
-from pipeseam.meshing._patch_sides import patch_sides, solve_counts
+from pipeseam.meshing._free_faces import (
+    ALTERNATIVES,
+    even_boundary_counts,
+    four_sided,
+    remesh_bad_faces,
+    score_face,
+)
+from pipeseam.meshing._patch_sides import patch_sides, raisable_classes, solve_counts
 
 __all__ = ["DEFAULT_MIN_AROUND", "FORMATS", "MeshResult", "SurfaceMesh", "check_min_around", "mesh",
            "mesh_file", "summary_line"]
@@ -261,7 +273,8 @@ def _pipe_summary(faces: list[dict], surfs: list[SurfaceMesh]) -> dict:
 def mesh(shape: Any, size: float | None = None, output: str | Path | None = None, *,
          structured: bool = True, seam_report: dict | None = None,
          min_elements: int = 2, counts: str = "balanced",
-         min_around: int = DEFAULT_MIN_AROUND, **seam_options: Any) -> MeshResult:
+         min_around: int = DEFAULT_MIN_AROUND, conformal: bool = False,
+         **seam_options: Any) -> MeshResult:
     """Seam a model (split mode) and mesh it with gmsh: structured quads on the pipe faces.
 
     Parameters
@@ -291,6 +304,11 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         Fewest elements around a seamed pipe face (default 8): where the size gives
         fewer, this many are used instead, and the report says so (``raised_around``,
         ``notes``).
+    conformal : bool
+        With ``structured``: solids that share or touch faces are first given common
+        faces (OCCT's general fuse), so that a shared face carries one mesh; the seams,
+        the report's faces and the mesh are then those of the conformal model
+        (``report["conformal"]``: solids and faces before and after).
     **seam_options
         Passed to :func:`pipeseam.add_seams` (``linear_deflection``, ``tolerance``, ...).
 
@@ -331,6 +349,12 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     _options.check_outputs([], [("output", output)], make_folders=("output",))
     min_around = check_min_around(min_around)
     src = to_topods(shape)
+    conformal_info = None
+    if structured and conformal:
+        from pipeseam.meshing._conformal import make_conformal
+        from pipeseam.occ.tessellate import model_size
+
+        src, conformal_info = make_conformal(src, fuzzy=1e-7 * model_size(src))
     if structured:
         res = add_seams(src, mode="split", **seam_options)
         model, seam_report = to_topods(res.shape), res.report
@@ -356,6 +380,9 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         result.output, result.report["output"] = Path(output), str(output)
     result.shape = model
     result.seam_report = seam_report if structured else None
+    result.report["conformal"] = conformal_info
+    if conformal_info is not None and conformal_info["applied"]:
+        result.report["notes"].append(conformal_info["note"])
     loops = {f["index"]: f.get("loops") for f in seam_report["faces"]}
     for f in result.report["faces"]:
         f["loops"] = loops.get(f["index"])
@@ -384,6 +411,7 @@ class _Settings:
     min_around: int = DEFAULT_MIN_AROUND
     rule: str = "balanced"
     relocate: bool = True
+    remesh: bool = True
 
 
 def _around(sides: dict, counts: dict[int, int], inp_of: dict[int, int]) -> dict[int, int]:
@@ -415,12 +443,26 @@ def _local_sizes(sides: dict, lengths: dict, inp_of: dict[int, int], before: dic
     return out
 
 
-def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings
-                        ) -> tuple[dict[int, int], list[dict]]:
-    """Node counts of the pipe patches' curves, at least ``st.min_around`` around each
-    pipe face; also the faces whose count around was raised (``{"index", "from", "to"}``).
+def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int, int],
+                      st: _Settings) -> tuple[dict[int, int], list[dict], dict]:
+    """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
+    transfinite too, else (no solution) without them; also the quads kept."""
+    if quads:
+        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, quads)
+        if counts:
+            return counts, raised, quads
+    counts, raised = _solve_patch_counts(sides, lengths, inp_of, st)
+    return counts, raised, {}
+
+
+def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings,
+                        quads: dict | None = None) -> tuple[dict[int, int], list[dict]]:
+    """Node counts of the pipe patches' curves (and of the four-sided faces ``quads``),
+    at least ``st.min_around`` around each pipe face; also the faces whose count around
+    was raised (``{"index", "from", "to"}``).
     """
-    args = (list(sides.values()), lengths, st.size, st.min_elements, st.rule)
+    args = (list(sides.values()) + list((quads or {}).values()), lengths, st.size,
+            st.min_elements, st.rule)
     counts = solve_counts(*args) or {}
     if not counts:
         return {}, []
@@ -451,23 +493,36 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     patches = [t for t in tags if patch[face_of[t]]]
     raised: list[dict] = []
     around: dict[int, int] = {}
+    odd: list[int] = []
+    free_quads: dict = {}
     if structured:
-        gmsh.option.setNumber("Mesh.Algorithm", 8)  # Frontal-Delaunay for quads
+        gmsh.option.setNumber("Mesh.Algorithm", ALTERNATIVES[0][0])
+        gmsh.option.setNumber("Mesh.RecombinationAlgorithm", ALTERNATIVES[0][1])
         inp_of = {t: inp[face_of[t]] for t in tags}
         cuts = _cuts(gmsh, patches, inp_of)
         sides = {t: patch_sides(gmsh, t, cuts) for t in patches}
         sides = {t: ps for t, ps in sides.items() if ps is not None}
-        lengths = {c: gmsh.model.occ.getMass(1, c) for ps in sides.values()
+        others = [t for t in tags if t not in sides]
+        free_quads = four_sided(gmsh, others, _cuts(gmsh, others, inp_of))
+        lengths = {c: gmsh.model.occ.getMass(1, c) for ps in [*sides.values(), *free_quads.values()]
                    for side in ps.sides for c in side}
-        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st)
+        counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
+                                                       st)
         if not counts:
             sides = {}
-        around = _around(sides, counts, inp_of)
         patches = [t for t in patches if t in sides]
-        for c, n in counts.items():
+        free = [t for t in tags if t not in patches]
+        groups = raisable_classes([*sides.values(), *free_quads.values()]) if counts else []
+        free_counts, bumped, odd = even_boundary_counts(
+            gmsh, [t for t in free if t not in free_quads], counts, h, groups)
+        counts.update(bumped)
+        around = _around(sides, counts, inp_of)
+        for c, n in {**free_counts, **counts}.items():
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
         for t in patches:
             gmsh.model.mesh.setTransfiniteSurface(t, "Left", sides[t].corners)
+        for t, ps in free_quads.items():
+            gmsh.model.mesh.setTransfiniteSurface(t, "Left", ps.corners)
         for t in tags:
             gmsh.model.mesh.setRecombine(2, t)
     else:
@@ -480,6 +535,12 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         from pipeseam.meshing._structured import relocate_patches
 
         moved = relocate_patches(gmsh, [sides[t] for t in patches], inp_of, cuts, h)
+    remeshed: dict[int, dict] = {}
+    if structured and st.remesh:
+        inverted = [t for t in patches if not score_face(gmsh, t).no_inverted]
+        remeshed = remesh_bad_faces(gmsh, free + inverted,
+                                    {**free_quads, **{t: sides[t] for t in inverted}})
+        patches = [t for t in patches if remeshed.get(t, {}).get("algorithm", 0) == 0]
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()
     ntags = np.asarray(ntags, dtype=np.int64)
@@ -514,6 +575,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
               "conforming": conforming, "nonconforming_edges": n_bad,
               "transfinite_patches": len(patches), "relocated": moved,
               "min_around": st.min_around, "raised_around": raised,
+              "free_faces": {"transfinite": sorted({inp[face_of[t]] for t in free_quads}),
+                             "odd_boundary": sorted({inp[face_of[t]] for t in odd}),
+                             "remeshed": [{"index": inp[face_of[t]], "surface": t, **v}
+                                          for t, v in sorted(remeshed.items())]},
               "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}

@@ -122,8 +122,12 @@ def seam_file(
     angular_deflection: float | None = None,
     progress=None,
     groups: bool = True,
+    jobs: int = 1,
 ) -> tuple[dict, dict]:
     """Read a model, seam it, write the output (and the report); the CLI's code path.
+
+    ``jobs``: processes solving the model's groups side by side (the same result for
+    every value: :func:`pipeseam.occ.grouping.solve_groups`).
 
     Returns
     -------
@@ -161,7 +165,7 @@ def seam_file(
     shape = read_shape(input_path)
     t1 = time.perf_counter()
     res = run_pipeline(shape, mode=mode, method=method, progress=progress, groups=groups,
-                       **opts)
+                       jobs=_options.count("jobs", jobs), **opts)
     t2 = time.perf_counter()
     unchanged = res.shape.IsSame(shape) and not any(f["seams"] for f in res.report["faces"])
     if unchanged and _kind(Path(input_path)) == _kind(output_path):

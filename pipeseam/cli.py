@@ -161,11 +161,12 @@ def seam_file(
     _kind(output_path)  # reject an unknown output extension before the work
     opts = _options.seam_options({"tolerance": tolerance, "linear_deflection": linear_deflection,
                                   "angular_deflection": angular_deflection})
+    jobs = _options.count("jobs", jobs)
     _options.check_outputs([input_path], [("output", output_path), ("report", report_path)])
     shape = read_shape(input_path)
     t1 = time.perf_counter()
     res = run_pipeline(shape, mode=mode, method=method, progress=progress, groups=groups,
-                       jobs=_options.count("jobs", jobs), **opts)
+                       jobs=jobs, **opts)
     t2 = time.perf_counter()
     unchanged = res.shape.IsSame(shape) and not any(f["seams"] for f in res.report["faces"])
     if unchanged and _kind(Path(input_path)) == _kind(output_path):

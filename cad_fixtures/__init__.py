@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .fuzz import FuzzOutcome, check_model, fuzz_model, run_seed
 from .pipes import (
     BENCH_FIXTURES,
     EXTRA_FIXTURES,
@@ -28,10 +29,13 @@ __all__ = [
     "EXTRA_FIXTURES",
     "FIXTURES",
     "Fixture",
+    "FuzzOutcome",
     "all_fixtures",
+    "check_model",
     "demo_assembly",
     "frenet_helix_sweep",
     "fused_bend",
+    "fuzz_model",
     "hollow_pipe",
     "line_arc_line_sweep",
     "lofted_tube",
@@ -40,6 +44,7 @@ __all__ = [
     "rmf_sweep_circle_3d_spline",
     "rmf_sweep_circle_planar_spline",
     "rmf_sweep_ellipse",
+    "run_seed",
     "sphere_zone",
     "tube_with_radial_hole",
 ]

@@ -41,7 +41,7 @@ __all__ = [
 
 #: Numeric options of the seam pipeline (:func:`pipeseam.add_seams`) and their checks.
 SEAM_NUMBERS = {"tolerance": "positive", "linear_deflection": "positive",
-                "angular_deflection": "angle"}
+                "angular_deflection": "angle", "jobs": "count"}
 
 
 def _real(name: str, value: Any) -> float:
@@ -127,10 +127,13 @@ def seam_options(options: dict[str, Any]) -> dict[str, Any]:
 
     ``tolerance`` and ``linear_deflection`` must be positive finite numbers (model units),
     ``angular_deflection`` an angle in (0, pi] radians; ``None`` means the default.
+    ``jobs`` must be an integer >= 1.
     """
     out = dict(options)
     for name, kind in SEAM_NUMBERS.items():
-        if name in out:
+        if name in out and kind == "count":
+            out[name] = count(name, out[name])
+        elif name in out:
             out[name] = (angle if kind == "angle" else positive)(name, out[name])
     return out
 

@@ -48,7 +48,7 @@ BAD_NUMBERS = {"-1": -1, "nan": NAN, "0": 0, "inf": INF}
 #: Numeric options of each front end (the CLI's flags, the Python keyword arguments).
 CLI_OPTIONS = {"seam": ["--tolerance", "--linear-deflection", "--angular-deflection"],
                "mesh": ["--size", "--min-around"]}
-PY_OPTIONS = {"add_seams": ["tolerance", "linear_deflection", "angular_deflection"],
+PY_OPTIONS = {"add_seams": ["tolerance", "linear_deflection", "angular_deflection", "jobs"],
               "mesh": ["size", "min_elements", "min_around", "tolerance", "linear_deflection",
                        "angular_deflection"]}
 

@@ -22,6 +22,8 @@ pytest.importorskip("cadquery")
 pytest.importorskip("gmsh")
 
 from pipeseam.meshing import mesh  # noqa: E402
+from pipeseam.meshing.driver import _face_props  # noqa: E402
+from pipeseam.meshing.quality import edge_use_counts, element_edges  # noqa: E402
 from pipeseam.occ import read_shape  # noqa: E402
 from pipeseam.occ.tessellate import model_size  # noqa: E402
 from tests._brep_checks import fixture  # noqa: E402
@@ -123,3 +125,48 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert q.min() > 0, (name, int(np.sum(q <= 0)))
     assert q.min() >= GMSH_ALONE_MIN[name], (name, q.min())
     assert res.report["conforming"]
+
+
+def _area(res) -> float:
+    """Total area of the mesh's elements (quads split into two triangles)."""
+    total = 0.0
+    for s in res.surfaces:
+        X = res.nodes
+        for tri in [s.quads[:, [0, 1, 2]], s.quads[:, [0, 2, 3]], s.triangles]:
+            if len(tri):
+                a, b, c = X[tri[:, 0]], X[tri[:, 1]], X[tri[:, 2]]
+                total += 0.5 * float(np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+    return total
+
+
+def _duplicates(res, tol: float) -> int:
+    from scipy.spatial import cKDTree
+
+    used = np.unique(np.concatenate([s.quads.ravel() for s in res.surfaces]
+                                    + [s.triangles.ravel() for s in res.surfaces]))
+    return len(cKDTree(res.nodes[used]).query_pairs(tol))
+
+
+@pytest.mark.xdist_group("real_models")
+def test_assembly_shared_face_carries_one_mesh():
+    name = "fcl_hvac_round_bend_reduction"  # 4 solids: an elbow inside an insulation shell
+    shape = read_shape(DATA / f"{name}.step")
+    diag = model_size(shape)
+    res, apart = _real(name), mesh(shape, size=diag / 60.0, conformal=False)
+    info = res.report["conformal"]
+    assert info["applied"] and info["solids"] == info["solids_after"] == 4
+    assert (info["faces_before"], info["faces_after"]) == (16, 15)  # the shared torus
+    assert len(res.report["faces"]) == 15 and len(apart.report["faces"]) == 16
+    # one mesh on the shared face: no two nodes at one spot (the solids as they are: the
+    # shared torus meshed twice, its and its loops' nodes doubled)
+    tol = 1e-6 * diag
+    assert _duplicates(apart, tol) > 100 and _duplicates(res, tol) == 0
+    # and the mesh covers the shared parts once, not twice: the shared torus (111033 mm^2)
+    # and where the flanges touch the shell's end faces
+    shared = float(_face_props(apart.shape)[1].sum() - _face_props(res.shape)[1].sum())
+    assert shared > 111033.0
+    assert _area(apart) - _area(res) == pytest.approx(shared, rel=0.01)
+    # the elements of both solids meet on it: its curves carry elements of 3-4 faces
+    edges = np.vstack([element_edges(s.quads, s.triangles) for s in res.surfaces])
+    _, counts = edge_use_counts(edges)
+    assert counts.min() == 2 and counts.max() == 4 and res.report["conforming"]

@@ -1,9 +1,10 @@
 """Assemblies made conformal before meshing (used by :mod:`pipeseam.meshing.driver`).
 
 Solids that share or touch faces are given common faces with OCCT's general fuse
-(``BOPAlgo_Builder``, the "fragment" of gmsh): a face that two solids share, or the part
-of it where they touch, becomes one face bounding both, so that it carries one mesh.
-Solids that are truly apart are left as they are.  The result is seamed and meshed in
+(``BOPAlgo_Builder``, the "fragment" of gmsh, in its shifted-glue mode): a face that two
+solids share, or the part of it where they touch, becomes one face bounding both, so
+that it carries one mesh.  Solids that are truly apart are left as they are, and so is
+an assembly whose fuse fails, is invalid or changes the number of solids.  The result is seamed and meshed in
 place of the input.
 """
 
@@ -49,6 +50,32 @@ def _face_count(shape) -> int:
     return len(faces_of(shape))
 
 
+def _fuse(solids: list, fuzzy: float, glue: bool):
+    """The general fuse of ``solids`` (None if it fails or is invalid).
+
+    ``glue``: OCCT's "shifted glue" mode, for solids that only share (whole or partly
+    coinciding) faces and edges: the coinciding parts are joined, and faces are not
+    intersected elsewhere, so slight overlaps of the input (a flange a hair inside a
+    wall) do not turn into slivers.
+    """
+    from OCP.BOPAlgo import BOPAlgo_Builder, BOPAlgo_GlueEnum
+
+    builder = BOPAlgo_Builder()
+    for s in solids:
+        builder.AddArgument(s)
+    builder.SetRunParallel(False)
+    builder.SetNonDestructive(True)
+    if glue:
+        builder.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
+    if fuzzy > 0:
+        builder.SetFuzzyValue(fuzzy)
+    builder.Perform()
+    if builder.HasErrors():
+        return None
+    out = builder.Shape()
+    return out if _valid(out) and count_solids(out) == len(solids) else None
+
+
 def make_conformal(shape, fuzzy: float = 0.0) -> tuple[Any, dict]:
     """``shape`` with the solids that share or touch faces joined by common faces.
 
@@ -72,22 +99,9 @@ def make_conformal(shape, fuzzy: float = 0.0) -> tuple[Any, dict]:
     info["faces_after"], info["note"] = info["faces_before"], "fewer than two solids"
     if len(solids) < 2:
         return shape, info
-    from OCP.BOPAlgo import BOPAlgo_Builder
-
-    builder = BOPAlgo_Builder()
-    for s in solids:
-        builder.AddArgument(s)
-    builder.SetRunParallel(False)
-    builder.SetNonDestructive(True)
-    if fuzzy > 0:
-        builder.SetFuzzyValue(fuzzy)
-    builder.Perform()
-    if builder.HasErrors():
+    out = _fuse(solids, fuzzy, glue=True)
+    if out is None:
         info["note"] = "the general fuse failed: the solids are meshed as they are"
-        return shape, info
-    out = builder.Shape()
-    if not _valid(out):
-        info["note"] = "the general fuse gave an invalid shape: the solids are meshed as they are"
         return shape, info
     info.update(applied=True, faces_after=_face_count(out), solids_after=count_solids(out))
     shared = info["faces_before"] - info["faces_after"]

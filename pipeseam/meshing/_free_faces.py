@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["ALTERNATIVES", "TRANSFINITE", "FaceScore", "even_boundary_counts", "four_sided",
-           "remesh_bad_faces", "score_face"]
+           "refined_curves", "remesh_bad_faces", "rings", "score_face"]
 
 #: gmsh element type numbers.
 _TRI, _QUAD = 2, 3
@@ -178,6 +178,19 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
     return counts, raised, sorted(s for s, v in parity.items() if v)
 
 
+def refined_curves(gmsh, assigned: dict[int, int]) -> dict[int, int]:
+    """Curves whose mesh has another number of elements than ``assigned``: gmsh refines
+    a curve when a face's boundary cannot be recovered (one element on a curved edge),
+    whatever its transfinite count.  Curve -> the number it has."""
+    out = {}
+    for c, n in assigned.items():
+        types, etags, _ = gmsh.model.mesh.getElements(1, c)
+        got = len(etags[0]) if len(types) else 0
+        if got and got != n:
+            out[c] = got
+    return out
+
+
 def _mesh_only(gmsh, faces: list[int]) -> None:
     """Mesh again only ``faces`` (their curves' meshes are kept)."""
     gmsh.model.setVisibility(gmsh.model.getEntities(), 0)
@@ -289,6 +302,28 @@ def _corner_angle(gmsh, p: int, curves: list[int]) -> float | None:
         return None
     a, b = (d / np.linalg.norm(d) for d in dirs)
     return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
+
+
+def rings(gmsh, faces: list[int], max_curves: int = 2) -> dict:
+    """The planar faces of ``faces`` with two loops of at most ``max_curves`` curves each
+    that share no curve (unseamed annuli between two pipe ends):
+    surface -> :class:`~pipeseam.meshing._patch_sides.PatchSides` with the loops as
+    sides 1 and 3 and sides 0 and 2 empty, so that the count solver gives both loops
+    the same number of elements (a ring of quads fits between them)."""
+    from pipeseam.meshing._patch_sides import PatchSides
+
+    out = {}
+    for s in faces:
+        if gmsh.model.getType(2, s) != "Plane":
+            continue
+        _, loops = gmsh.model.occ.getCurveLoops(s)
+        if len(loops) != 2:
+            continue
+        a, b = ([abs(int(c)) for c in loop] for loop in loops)
+        if 0 < len(a) <= max_curves and 0 < len(b) <= max_curves and not set(a) & set(b) \
+                and len(set(a)) == len(a) and len(set(b)) == len(b):
+            out[s] = PatchSides(s, [[], a, [], b], [])
+    return out
 
 
 def four_sided(gmsh, faces: list[int], cuts: set[int], lo: float = 40.0, hi: float = 140.0

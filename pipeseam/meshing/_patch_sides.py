@@ -25,7 +25,10 @@ __all__ = ["PatchSides", "patch_sides", "raisable_classes", "solve_counts"]
 @dataclass
 class PatchSides:
     """One patch: ``sides`` are four lists of curve tags in cyclic order (0 and 2 the
-    cuts when known, 1 and 3 the loop pieces), ``corners`` the four corner point tags."""
+    cuts when known, 1 and 3 the loop pieces), ``corners`` the four corner point tags.
+
+    A ring (an unseamed annulus, meshed unstructured) has sides 0 and 2 empty and its
+    two loops as sides 1 and 3: its loops then get equal counts."""
 
     surface: int
     sides: list[list[int]]
@@ -170,7 +173,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     for p in patches:
         for k, side in enumerate(p.sides):
             least = max(min_elements, min_loop.get(p.surface, 0) if k % 2 else 0)
-            while sum(n[c] for c in side) < least:
+            while side and sum(n[c] for c in side) < least:
                 c = max(side, key=lambda c: lengths[c] / n[c])
                 n[c] += 1
     rounds = 0

@@ -36,7 +36,9 @@ from pipeseam.meshing._free_faces import (
     ALTERNATIVES,
     even_boundary_counts,
     four_sided,
+    refined_curves,
     remesh_bad_faces,
+    rings,
     score_face,
 )
 from pipeseam.meshing._patch_sides import patch_sides, raisable_classes, solve_counts
@@ -273,7 +275,7 @@ def _pipe_summary(faces: list[dict], surfs: list[SurfaceMesh]) -> dict:
 def mesh(shape: Any, size: float | None = None, output: str | Path | None = None, *,
          structured: bool = True, seam_report: dict | None = None,
          min_elements: int = 2, counts: str = "balanced",
-         min_around: int = DEFAULT_MIN_AROUND, conformal: bool = False,
+         min_around: int = DEFAULT_MIN_AROUND, conformal: bool = True,
          **seam_options: Any) -> MeshResult:
     """Seam a model (split mode) and mesh it with gmsh: structured quads on the pipe faces.
 
@@ -337,8 +339,7 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     """
     require("OCP", "cad")
     gmsh = require("gmsh", "mesh")
-    from pipeseam.api import add_seams
-    from pipeseam.occ.io import quiet_native_output, to_topods, write_shape
+    from pipeseam.occ.io import to_topods
 
     if output is not None and Path(output).suffix.lower() not in FORMATS:
         raise PipeseamError(f"{output}: unknown mesh format (use one of {', '.join(FORMATS)})")
@@ -349,44 +350,92 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     _options.check_outputs([], [("output", output)], make_folders=("output",))
     min_around = check_min_around(min_around)
     src = to_topods(shape)
-    conformal_info = None
-    if structured and conformal:
-        from pipeseam.meshing._conformal import make_conformal
-        from pipeseam.occ.tessellate import model_size
-
-        src, conformal_info = make_conformal(src, fuzzy=1e-7 * model_size(src))
+    conformal_info, plain = None, None
     if structured:
-        res = add_seams(src, mode="split", **seam_options)
+        res, conformal_info, plain = _seam(src, conformal, seam_options)
         model, seam_report = to_topods(res.shape), res.report
     else:
         model = src
         if seam_report is None:
             seam_report = _classify_only(src)
     h = float(size) if size is not None else _default_size(model)
-    cents, areas = _face_props(model)
-    inp, role, patch = _roles(seam_report, len(areas), structured)
-    with (tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp,
-          _options.atomic_output(output, make_folders=True) as out_tmp):
-        brep = write_shape(model, Path(tmp) / "model.brep")
-        with quiet_native_output():  # Ctrl-C stays a KeyboardInterrupt (temp file removed)
-            gmsh.initialize(["", "-noenv"], interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            st = _Settings(h, structured, min_elements, min_around, counts)
-            result = _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, out_tmp)
-        finally:
-            gmsh.finalize()
+    st = _Settings(h, structured, min_elements, min_around, counts)
+    with _options.atomic_output(output, make_folders=True) as out_tmp:
+        result = _mesh_model(gmsh, model, seam_report, st, out_tmp)
+        if plain is not None and conformal_info["applied"] and not _all_good(result):
+            again = _mesh_model(gmsh, to_topods(plain.shape), plain.report, st, out_tmp)
+            if _all_good(again):
+                conformal_info.update(applied=False, note=(
+                    "the solids were not made conformal: the fused model's mesh had "
+                    "triangles or inverted elements, the solids' as they are has none"))
+                result, model, seam_report = again, to_topods(plain.shape), plain.report
     if output is not None:  # written atomically: the temporary name is not the output's
         result.output, result.report["output"] = Path(output), str(output)
     result.shape = model
     result.seam_report = seam_report if structured else None
     result.report["conformal"] = conformal_info
-    if conformal_info is not None and conformal_info["applied"]:
+    if conformal_info is not None and conformal_info["solids"] > 1:
         result.report["notes"].append(conformal_info["note"])
     loops = {f["index"]: f.get("loops") for f in seam_report["faces"]}
     for f in result.report["faces"]:
         f["loops"] = loops.get(f["index"])
     return result
+
+
+def _all_good(result: MeshResult) -> bool:
+    """All quads and no inverted element."""
+    o = result.report["overall"]
+    return o["quad_share"] == 1.0 and (o["min_sicn"]["min"] or 0.0) > 0.0
+
+
+def _mesh_model(gmsh, model, seam_report: dict, st: _Settings, out_tmp) -> MeshResult:
+    """One gmsh session on ``model`` (written as BREP, read by gmsh)."""
+    from pipeseam.occ.io import quiet_native_output, write_shape
+
+    cents, areas = _face_props(model)
+    inp, role, patch = _roles(seam_report, len(areas), st.structured)
+    with tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp:
+        brep = write_shape(model, Path(tmp) / "model.brep")
+        with quiet_native_output():  # Ctrl-C stays a KeyboardInterrupt (temp file removed)
+            gmsh.initialize(["", "-noenv"], interruptible=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            return _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, out_tmp)
+        finally:
+            gmsh.finalize()
+
+
+def _seamed_faces(report: dict) -> int:
+    return sum(1 for f in report["faces"] if f["role"] == "pipe" and f["seams"])
+
+
+def _seam(src, conformal: bool, seam_options: dict) -> tuple[Any, dict | None, Any]:
+    """Seam ``src`` (split mode), first made conformal when ``conformal`` and it is an
+    assembly; the conformal model is kept only if it loses no seams beyond the faces it
+    merged (the seaming of some fused models is weaker: then the solids are seamed and
+    meshed as they are, and the report says so).  Returns the seam result, the
+    conformal report (None without ``conformal``) and the seam result of the solids as
+    they are when the conformal one is kept (else None)."""
+    from pipeseam.api import add_seams
+
+    if not conformal:
+        return add_seams(src, mode="split", **seam_options), None, None
+    from pipeseam.meshing._conformal import make_conformal
+    from pipeseam.occ.tessellate import model_size
+
+    fused, info = make_conformal(src, fuzzy=1e-7 * model_size(src))
+    if not info["applied"]:
+        return add_seams(src, mode="split", **seam_options), info, None
+    res = add_seams(fused, mode="split", **seam_options)
+    plain = add_seams(src, mode="split", **seam_options)
+    merged = max(0, info["faces_before"] - info["faces_after"])
+    info["seamed"], info["seamed_apart"] = _seamed_faces(res.report), _seamed_faces(plain.report)
+    if info["seamed"] + merged >= info["seamed_apart"]:
+        return res, info, plain
+    info["applied"] = False
+    info["note"] = (f"the solids were not made conformal: seamed apart {info['seamed_apart']} "
+                    f"pipe faces, after the general fuse only {info['seamed']}")
+    return plain, info, None
 
 
 def _classify_only(shape) -> dict:
@@ -444,11 +493,14 @@ def _local_sizes(sides: dict, lengths: dict, inp_of: dict[int, int], before: dic
 
 
 def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int, int],
-                      st: _Settings) -> tuple[dict[int, int], list[dict], dict]:
+                      st: _Settings, ring: dict | None = None
+                      ) -> tuple[dict[int, int], list[dict], dict]:
     """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
-    transfinite too, else (no solution) without them; also the quads kept."""
-    if quads:
-        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, quads)
+    transfinite too and the unseamed annuli ``ring`` given equal loops, else (no
+    solution) without them; also the quads kept."""
+    extra = {**(ring or {}), **quads}
+    if extra:
+        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra)
         if counts:
             return counts, raised, quads
     counts, raised = _solve_patch_counts(sides, lengths, inp_of, st)
@@ -479,6 +531,35 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
     return counts, raised
 
 
+def _even_again(gmsh, faces: list[int], counts: dict, free_counts: dict, h: float,
+                groups: list[list[int]], patch_curves: set[int], free_quads: dict,
+                rounds: int = 2) -> list[int]:
+    """Where gmsh refined curves while meshing (their counts no longer what was set: it
+    does so when a face's boundary cannot be recovered), fix the parity again around
+    their new counts and mesh again; a four-sided face whose sides changed is meshed
+    unstructured instead (removed from ``free_quads``).  Returns the faces left odd."""
+    odd: list[int] = []
+    for _ in range(rounds):
+        changed = refined_curves(gmsh, {**free_counts, **counts})
+        if not changed or set(changed) & patch_curves:
+            break
+        for t in [t for t, ps in free_quads.items()
+                  if any(c in changed for side in ps.sides for c in side)]:
+            del free_quads[t]
+            gmsh.model.mesh.removeConstraints([(2, t)])
+            gmsh.model.mesh.setRecombine(2, t)
+            faces = faces + [t]
+        keep = [g for g in groups if not set(g) & set(changed)]
+        counts.update(changed)
+        free_counts, bumped, odd = even_boundary_counts(gmsh, faces, counts, h, keep)
+        counts.update(bumped)
+        for c, n in {**free_counts, **changed, **bumped}.items():
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        gmsh.model.mesh.clear()
+        gmsh.model.mesh.generate(2)
+    return odd
+
+
 def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Settings,
                      output) -> MeshResult:
     h, structured = st.size, st.structured
@@ -504,10 +585,12 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         sides = {t: ps for t, ps in sides.items() if ps is not None}
         others = [t for t in tags if t not in sides]
         free_quads = four_sided(gmsh, others, _cuts(gmsh, others, inp_of))
-        lengths = {c: gmsh.model.occ.getMass(1, c) for ps in [*sides.values(), *free_quads.values()]
+        ring = rings(gmsh, [t for t in others if t not in free_quads])
+        lengths = {c: gmsh.model.occ.getMass(1, c)
+                   for ps in [*sides.values(), *free_quads.values(), *ring.values()]
                    for side in ps.sides for c in side}
         counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
-                                                       st)
+                                                       st, ring)
         if not counts:
             sides = {}
         patches = [t for t in patches if t in sides]
@@ -530,6 +613,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         gmsh.option.setNumber("Mesh.RecombineAll", 1)
         patches = []
     gmsh.model.mesh.generate(2)
+    if structured:
+        odd = _even_again(gmsh, [t for t in free if t not in free_quads], counts, free_counts,
+                          h, groups, {c for ps in sides.values() for side in ps.sides
+                                      for c in side}, free_quads)
     moved = {}
     if structured and st.relocate and patches:
         from pipeseam.meshing._structured import relocate_patches

@@ -10,8 +10,10 @@ and every dimension of it:
 * ``helix_sweep`` -- a circle swept along 0.5-1.5 turns of a random helix, Frenet or
   corrected-Frenet frame, left or right handed;
 * ``ellipse_sweep`` -- an ellipse (semi-axes ratio 0.5-0.9) along a random spline;
-* ``varying_radius`` -- a B-spline tube lofted through 4-5 circles of random radii in
-  the rotation-minimising frames of a random spline;
+* ``varying_radius`` -- a circle swept along a random spline and scaled along it by
+  a law interpolating 3-5 random radii (``BRepOffsetAPI_MakePipeShell.SetLaw``): the
+  circles stay centred on the known path (a loft through circles would not: its centre
+  line strays from the spline through the circles' centres);
 * ``reducer`` -- cylinder - cone - cylinder fused, or a single cone frustum;
 * ``plate_fillet`` -- a pipe (solid or hollow) standing on a plate, joined by a fillet;
 * ``holes`` -- a straight tube (solid or hollow) with 1-3 random radial holes, blind
@@ -45,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .pipes import Fixture, _sample, rotation_minimizing_frames
+from .pipes import Fixture, _sample
 
 __all__ = [
     "FOREIGN_WEIGHTS",
@@ -55,6 +57,7 @@ __all__ = [
     "FuzzOutcome",
     "check_model",
     "fuzz_model",
+    "plan",
     "run_seed",
 ]
 
@@ -270,25 +273,51 @@ def _ellipse_sweep(rng) -> tuple:
     return solid, [axis], a, params, f"ellipse ({a:.2f} x {b:.2f}) swept along a spline"
 
 
+def _law_sweep(profile, path, radii):
+    """``profile`` swept along ``path`` (corrected Frenet) and scaled along it by the
+    interpolating law through ``radii`` (scale factors at even steps of the path's
+    parameter): circles stay centred on the path, in its normal planes."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.BRepOffsetAPI import BRepOffsetAPI_MakePipeShell
+    from OCP.gp import gp_Pnt2d
+    from OCP.Law import Law_Interpol
+    from OCP.TColgp import TColgp_Array1OfPnt2d
+
+    edge = path.Edges()[0].wrapped
+    c = BRepAdaptor_Curve(edge)
+    t0, t1 = c.FirstParameter(), c.LastParameter()
+    arr = TColgp_Array1OfPnt2d(1, len(radii))
+    for k, x in enumerate(radii):
+        arr.SetValue(k + 1, gp_Pnt2d(t0 + (t1 - t0) * k / (len(radii) - 1), float(x)))
+    law = Law_Interpol()
+    law.Set(arr, False)
+    ps = BRepOffsetAPI_MakePipeShell(path.wrapped)
+    ps.SetMode(False)  # corrected Frenet
+    ps.SetLaw(profile.wrapped, law, False, False)
+    ps.Build()
+    if not ps.IsDone() or not ps.MakeSolid():
+        raise _Redraw("the law sweep failed")
+    return ps.Shape()
+
+
 def _varying_radius(rng) -> tuple:
     cq = _cq()
     r = rng.uniform(1.5, 3.0)
-    n = int(rng.integers(4, 6))
-    pts = _random_walk(rng, n, rng.uniform(4.0, 6.0) * r, rng.uniform(10.0, 30.0),
-                       rng.random() < 0.3)
+    n = int(rng.integers(3, 6))
+    scale = rng.uniform(0.7, 1.3, size=n)
+    pts = _random_walk(rng, int(rng.integers(3, 6)), rng.uniform(5.0, 8.0) * r,
+                       rng.uniform(20.0, 50.0), rng.random() < 0.3)
     edge = _spline_edge(pts)
-    dense = _sample([edge], 200)
-    _check_path(dense, 1.3 * r)
-    # the circles in the rotation-minimising frames of the path, at its given points
-    t, nrm, _ = rotation_minimizing_frames(dense)
-    idx = [int(np.argmin(np.linalg.norm(dense - p, axis=1))) for p in pts]
-    radii = r * rng.uniform(0.7, 1.3, size=n)
-    wires = [_circle(float(rr), dense[i], t[i], nrm[i]) for rr, i in zip(radii, idx,
-                                                                         strict=True)]
-    solid = cq.Solid.makeLoft(wires)
-    params = {"radii": radii.round(4).tolist(), "points": pts.round(4).tolist()}
-    return solid, [dense], float(radii.max()), params, \
-        f"B-spline tube lofted through {n} circles of radius {radii.min():.2f}-{radii.max():.2f}"
+    axis = _sample([edge], 200)
+    _check_path(axis, 1.1 * r * scale.max())
+    path = cq.Wire.assembleEdges([edge])
+    solid = _law_sweep(cq.Wire.makeCircle(r, path.startPoint(), path.tangentAt(0.0)), path,
+                       scale)
+    radii = r * scale
+    params = {"radius": r, "radii": radii.round(4).tolist(), "points": pts.round(4).tolist()}
+    return solid, [axis], 1.1 * float(radii.max()), params, \
+        f"circle swept along a spline, radius {radii.min():.2f}-{radii.max():.2f} " \
+        f"interpolated at {n} steps"
 
 
 def _reducer(rng) -> tuple:
@@ -525,6 +554,23 @@ def _pick(rng, weights: dict):
     return keys[int(rng.choice(len(keys), p=p / p.sum()))]
 
 
+def _rng(seed: int):
+    return np.random.default_rng([int(seed), 0x5EA1])
+
+
+def _plan(rng, kind: str | None = None) -> tuple[str, str | None]:
+    kind = _pick(rng, KINDS) if kind is None else kind
+    if kind not in _BUILDERS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    return kind, _pick(rng, FOREIGN_WEIGHTS)
+
+
+def plan(seed: int) -> tuple[str, str | None]:
+    """The kind and the foreign-style variant :func:`fuzz_model` picks for ``seed``
+    (without building it; the variant is left out when it cannot be made)."""
+    return _plan(_rng(seed))
+
+
 def fuzz_model(seed: int, kind: str | None = None, foreign: str | None | bool = True
                ) -> Fixture:
     """A random pipe model for ``seed`` (deterministic).
@@ -562,11 +608,8 @@ def fuzz_model(seed: int, kind: str | None = None, foreign: str | None | bool = 
     """
     from .foreign import ForeignError, foreign_shape
 
-    rng = np.random.default_rng([int(seed), 0x5EA1])
-    kind = _pick(rng, KINDS) if kind is None else kind
-    if kind not in _BUILDERS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    variant = _pick(rng, FOREIGN_WEIGHTS)
+    rng = _rng(seed)
+    kind, variant = _plan(rng, kind)
     if foreign is not True:
         variant = foreign or None
     scale = float(np.exp(rng.uniform(math.log(0.5), math.log(3.0))))

@@ -154,6 +154,16 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     return V, F, topo
 
 
+def _rowdot(a: np.ndarray) -> np.ndarray:
+    """(k,) squared norms of the rows of a (k, 3) array."""
+    return a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
+
+
+def _coldot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) dot products of the columns of two (3, k) arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     """Ordered boundary loops of a manifold, consistently oriented triangulation.
 
@@ -305,33 +315,48 @@ class MeshTopology:
         return float(self.edge_lengths.mean())
 
     @cached_property
+    def _face_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """(m, 3) unnormalised face normals and (3, m) dot products of the two sides
+        leaving each corner (``|a| |b| cos`` of the corner's angle), from one pass."""
+        VT = np.ascontiguousarray(self.V.T)
+        P = [VT[:, self.F[:, k]] for k in range(3)]
+        s = [P[1] - P[0], P[2] - P[1], P[0] - P[2]]  # side k: corner k -> k+1
+        a, b = s[0], -s[2]  # corner 0 -> 1 and corner 0 -> 2
+        nrm = np.empty((len(self.F), 3))
+        nrm[:, 0] = a[1] * b[2] - a[2] * b[1]
+        nrm[:, 1] = a[2] * b[0] - a[0] * b[2]
+        nrm[:, 2] = a[0] * b[1] - a[1] * b[0]
+        dots = -np.stack([_coldot(s[k], s[(k + 2) % 3]) for k in range(3)])
+        return nrm, dots
+
+    @cached_property
+    def _double_areas(self) -> np.ndarray:
+        """(m,) twice the triangle areas."""
+        return np.sqrt(_rowdot(self.face_normals_unnormalized))
+
+    @cached_property
     def face_normals_unnormalized(self) -> np.ndarray:
-        V, F = self.V, self.F
-        return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        return self._face_geometry[0]
 
     @cached_property
     def face_areas(self) -> np.ndarray:
-        return 0.5 * np.linalg.norm(self.face_normals_unnormalized, axis=1)
+        return 0.5 * self._double_areas
 
     @cached_property
     def face_normals(self) -> np.ndarray:
-        N = self.face_normals_unnormalized
-        return N / np.linalg.norm(N, axis=1, keepdims=True)
+        return self.face_normals_unnormalized / self._double_areas[:, None]
 
     @cached_property
     def vertex_normals(self) -> np.ndarray:
         """(n, 3) unit normals, weighted by the triangles' corner angles."""
-        V, F = self.V, self.F
+        # the angle at a corner from its sides' dot product and the triangle's |cross|
+        ang = np.arctan2(self._double_areas, self._face_geometry[1])
         fn = self.face_normals
-        out = np.zeros_like(V)
-        for k in range(3):
-            a = V[F[:, (k + 1) % 3]] - V[F[:, k]]
-            b = V[F[:, (k + 2) % 3]] - V[F[:, k]]
-            cosang = (a * b).sum(1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
-            ang = np.arccos(np.clip(cosang, -1.0, 1.0))
-            for d in range(3):
-                out[:, d] += np.bincount(F[:, k], weights=ang * fn[:, d], minlength=len(V))
-        return out / np.linalg.norm(out, axis=1, keepdims=True)
+        n, F = self.n_vertices, self.F
+        out = np.empty((n, 3))
+        for d in range(3):
+            out[:, d] = np.bincount(F.ravel(), weights=(ang * fn[:, d]).T.ravel(), minlength=n)
+        return out / np.sqrt(_rowdot(out))[:, None]
 
     @cached_property
     def loops(self) -> list[np.ndarray]:
@@ -349,14 +374,9 @@ class MeshTopology:
     @cached_property
     def cotan_weights(self) -> np.ndarray:
         """(E,) cotangent weights ``(cot a + cot b) / 2``, clamped to a small positive value."""
-        V, F = self.V, self.F
-        w = np.zeros(len(self.edges))
-        for k in range(3):
-            # the corner opposite side k (corner k -> k+1) is k+2
-            a = V[F[:, k]] - V[F[:, (k + 2) % 3]]
-            b = V[F[:, (k + 1) % 3]] - V[F[:, (k + 2) % 3]]
-            cot = (a * b).sum(1) / np.maximum(np.linalg.norm(np.cross(a, b), axis=1), 1e-300)
-            w += np.bincount(self.face_edges[:, k], weights=0.5 * cot, minlength=len(w))
+        # cot of the corner opposite side k (corner k -> k+1), which is corner k+2
+        cot = self._face_geometry[1][[2, 0, 1]] / np.maximum(self._double_areas, 1e-300)
+        w = np.bincount(self.face_edges.ravel(), weights=0.5 * cot.T.ravel(), minlength=len(self.edges))
         return np.maximum(w, 1e-3 * np.abs(w).mean())
 
     @cached_property

@@ -261,3 +261,27 @@ def test_failed_write_back_is_retried_from_another_start(monkeypatch):
     assert len(retried) == 1 and retried[0]["seams"]
     assert calls[1] == [retried[0]["index"]] and calls[2] == calls[0]
     assert "seam fit failed (test)" in retried[0]["evidence"]["mesh"]["retry"]
+
+
+def test_input_returned_when_nothing_is_written_maps_every_face_to_itself(monkeypatch):
+    """Split halves merged for solving, then nothing written: the input comes back and
+    each input face is its own output face (merged or not)."""
+    from cad_fixtures import foreign
+    from pipeseam.occ import writeback
+
+    real = writeback.write_seams
+
+    def nothing_writes(shape, seams, **kw):
+        wr = real(shape, {}, **kw)
+        for f in wr.faces:
+            if f.index in seams:
+                f.ok, f.note = False, "write-back failed (test)"
+        return wr
+
+    monkeypatch.setattr(writeback, "write_seams", nothing_writes)
+    vx = foreign.foreign_fixture("hollow_pipe", "split", seed=0)
+    new, report = add_seams_to_shape(vx.shape)
+    n = len(faces_of(vx.shape))
+    assert new.IsSame(vx.shape) and len(faces_of(new)) == n
+    assert any(len(f.get("region_faces", [])) > 1 for f in report["faces"])  # merged halves
+    assert [f["output_faces"] for f in report["faces"]] == [[i] for i in range(n)]

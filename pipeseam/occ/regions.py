@@ -303,8 +303,8 @@ def expand_report(report: dict, merge: Merge, input_returned: bool = False) -> d
         e["index"], e["region"] = i, k
         if len(merge.members[k]) > 1:
             e["region_faces"] = list(merge.members[k])
-            if input_returned:
-                e["output_faces"] = [i]
+        if input_returned:  # each input face is its own output face
+            e["output_faces"] = [i]
         faces.append(e)
     for g in report.get("groups", []):
         g["faces"] = sorted(j for k in g["faces"] for j in merge.members[k])

@@ -46,7 +46,7 @@ from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Vertex
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
-from ._area import remembered
+from ._area import face_area, remembered
 from ._cutfit import fit_cut
 from ._cuts import _fit_cuts, _register_cuts
 from ._faceplan import (
@@ -133,11 +133,23 @@ def _area(face: TopoDS_Shape) -> float:
     return props.Mass()
 
 
-def _input_area(areas: dict[int, float], idx: int, face: TopoDS_Shape) -> float:
-    """An input face's :func:`_area`, measured once over all attempts."""
+def _area_change(areas: dict, memo: dict, idx: int, face: TopoDS_Shape,
+                 new: list) -> tuple[float, float]:
+    """Input face ``idx``'s area and its replacement's, for the 1e-4 guard: adaptive
+    BRepGProp first; where that sees a change beyond the guard, the accurate
+    ``_area.face_area`` (BRepGProp's adaptive estimate can be off by more than 1e-4 on
+    B-spline faces).  Input areas are kept over all attempts (``areas``), the new
+    faces' by their fingerprint (``memo``)."""
     if idx not in areas:
         areas[idx] = _area(face)
-    return areas[idx]
+    a0 = areas[idx]
+    a1 = sum(remembered(memo.setdefault("area", {}), _area, f) for f in new)
+    if abs(a1 - a0) <= 1e-4 * max(abs(a0), 1e-30):
+        return a0, a1
+    key = ("accurate", idx)
+    if key not in areas:
+        areas[key] = face_area(face)
+    return areas[key], sum(remembered(memo.setdefault("area", {}), face_area, f) for f in new)
 
 
 def default_tolerance(shape: TopoDS_Shape) -> float:
@@ -259,8 +271,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = build_face(plan, reg, pieces)
             if not all(valid_after_repair(f, 0.1 * tol) for f in new):
                 raise WriteBackError("the seamed face is not valid")
-            a0 = _input_area(areas, plan.index, plan.info.face)
-            a1 = sum(remembered(memo.setdefault("area", {}), _area, f) for f in new)
+            a0, a1 = _area_change(areas, memo, plan.index, plan.info.face, new)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
             _area_failure(area_check, plan.index, new)
@@ -281,8 +292,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = rebuild_face_edges(face, edges, pieces, alias)
             if not valid_after_repair(new, 0.1 * tol):
                 raise WriteBackError(f"neighbouring face {g} became invalid")
-            a0 = _input_area(areas, g, face)
-            a1 = remembered(memo.setdefault("area", {}), _area, new)
+            a0, a1 = _area_change(areas, memo, g, face, [new])
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
                 raise WriteBackError(f"neighbouring face {g} changed its area")
             _area_failure(area_check, g, [new], f"neighbouring face {g}'s area")

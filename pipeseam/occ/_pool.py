@@ -5,6 +5,10 @@ after the parent has set the context (:func:`pool`), so they see it as it is; on
 plain results (arrays, dicts) travel back.  With ``jobs == 1``, where ``fork`` is not
 available (Windows) or inside a daemonic process (a Dask worker, a pool's own worker),
 tasks run in this process, one after the other, through the same interface.
+
+A forked worker must not run OCCT's parallel algorithms (``BRepMesh`` with its parallel
+flag, ...): the parent's OCCT thread pool does not exist in the child, which then waits
+for it forever.  The solve tasks (refinement, the core's solve, seam snapping) do not.
 """
 
 from __future__ import annotations

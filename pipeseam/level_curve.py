@@ -69,59 +69,85 @@ def trace_level_curve(
     n = topo.n_vertices
     F = topo.F
     E = topo.edges
+    fe = topo.face_edges
     w = np.asarray(values, dtype=float).copy()
     near = (np.abs(w) < np.pi / 2) if valid is None else (valid & np.isfinite(w))
     w[~near] = np.pi
     w[start] = 0.0
+    # only triangles whose values change sign (or vanish) can hold the level curve;
+    # snapping below only moves values onto 0, so their edges hold every crossing
+    wf = w[F]
+    cand = (wf.min(1) <= 0.0) & (wf.max(1) >= 0.0)
+    ce_all = np.unique(fe[cand])
+    ce_all = ce_all[near[E[ce_all, 0]] & near[E[ce_all, 1]]]
     for _ in range(4):
-        a, b = w[E[:, 0]], w[E[:, 1]]
-        cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
-        ce = np.flatnonzero(cross)
-        t = a[ce] / (a[ce] - b[ce])
+        a, b = w[E[ce_all, 0]], w[E[ce_all, 1]]
+        ce = ce_all[a * b < 0]
+        a, b = w[E[ce, 0]], w[E[ce, 1]]
+        t = a / (a - b)
         lo, hi = sliver_snaps(topo, n + ce, t, snap)
         if not (lo.any() or hi.any()):
             break
         w[E[ce[lo], 0]] = 0.0
         w[E[ce[hi], 1]] = 0.0
-    a, b = w[E[:, 0]], w[E[:, 1]]
-    cross = (a * b < 0) & near[E[:, 0]] & near[E[:, 1]]
-    t_edge = np.where(cross, a / np.where(cross, a - b, 1.0), 0.0)
+    a, b = w[E[ce_all, 0]], w[E[ce_all, 1]]
+    crossing = a * b < 0
+    ce = ce_all[crossing]
+    cross = np.zeros(len(E), bool)
+    cross[ce] = True
+    t_edge = np.zeros(len(E))
+    t_edge[ce] = a[crossing] / (a[crossing] - b[crossing])
     zero = (w == 0.0) & near
-    fe = topo.face_edges
     # level nodes per face: zero corners (ids v) and crossed sides (ids n + e)
-    node_ids = np.concatenate([np.where(zero[F], F, -1), np.where(cross[fe], n + fe, -1)], axis=1)
-    ok_face = near[F].all(1)
+    wf = w[F]
+    fs_all = np.flatnonzero((wf.min(1) <= 0.0) & (wf.max(1) >= 0.0) & near[F].all(1))
+    Fc, fec = F[fs_all], fe[fs_all]
+    node_ids = np.concatenate([np.where(zero[Fc], Fc, -1), np.where(cross[fec], n + fec, -1)], axis=1)
     seg_a, seg_b, seg_f = [], [], []
-    cnt = (node_ids >= 0).sum(1) * ok_face
+    cnt = (node_ids >= 0).sum(1)
     for k in (2, 3):
-        fs = np.flatnonzero(cnt == k)
-        if len(fs) == 0:
+        sel = np.flatnonzero(cnt == k)
+        if len(sel) == 0:
             continue
-        ids = np.sort(node_ids[fs], axis=1)[:, -k:]
+        ids = np.sort(node_ids[sel], axis=1)[:, -k:]
         pairs = [(0, 1)] if k == 2 else [(0, 1), (1, 2), (0, 2)]
         for p, q in pairs:
             seg_a.append(ids[:, p])
             seg_b.append(ids[:, q])
-            seg_f.append(fs)
+            seg_f.append(fs_all[sel])
     if not seg_a:
         raise SeamError("the level curve of the seam is empty")
     sa, sb, sf = np.concatenate(seg_a), np.concatenate(seg_b), np.concatenate(seg_f)
-    pos = np.concatenate([topo.V, (1 - t_edge)[:, None] * topo.V[E[:, 0]] + t_edge[:, None] * topo.V[E[:, 1]]])
-    length = np.linalg.norm(pos[sa] - pos[sb], axis=1) + 1e-12 * topo.mean_edge_length
     N = n + len(E)
-    G = sp.csr_matrix((length, (sa, sb)), shape=(N, N))
-    dist, pred = dijkstra(G, directed=False, indices=start, return_predecessors=True)
+
+    def position(nodes: np.ndarray) -> np.ndarray:
+        e = E[np.maximum(nodes - n, 0)]
+        tn = t_edge[np.maximum(nodes - n, 0)][:, None]
+        on_edge = (nodes >= n)[:, None]
+        return np.where(on_edge, (1 - tn) * topo.V[e[:, 0]] + tn * topo.V[e[:, 1]], topo.V[np.minimum(nodes, n - 1)])
+
+    length = np.linalg.norm(position(sa) - position(sb), axis=1) + 1e-12 * topo.mean_edge_length
+    # the graph on the level curve's nodes only (numbered in the same order as their ids)
+    used, local = np.unique(np.concatenate([sa, sb, [start]]), return_inverse=True)
+    la, lb = local[: len(sa)], local[len(sa) : 2 * len(sa)]
+    G = sp.csr_matrix((length, (la, lb)), shape=(len(used), len(used)))
+    dist, pred = dijkstra(G, directed=False, indices=int(local[-1]), return_predecessors=True)
     in_b = np.zeros(n, bool)
     in_b[target_loop] = True
-    tgt = np.r_[target_loop[zero[target_loop]], n + np.flatnonzero(cross & topo.boundary_edge_mask & in_b[E[:, 0]] & in_b[E[:, 1]])]
-    tgt = tgt[np.isfinite(dist[tgt])] if len(tgt) else tgt
+    tgt = np.r_[target_loop[zero[target_loop]], n + ce[topo.boundary_edge_mask[ce] & in_b[E[ce, 0]] & in_b[E[ce, 1]]]]
+    pos_t = np.searchsorted(used, tgt)
+    ok = pos_t < len(used)
+    ok[ok] = used[pos_t[ok]] == tgt[ok]
+    tgt, pos_t = tgt[ok], pos_t[ok]
+    fin = np.isfinite(dist[pos_t])
+    tgt, pos_t = tgt[fin], pos_t[fin]
     if len(tgt) == 0:
         raise SeamError("the streamline from the start point does not reach the other loop")
-    end = int(tgt[np.argmin(dist[tgt])])
+    end = int(pos_t[np.argmin(dist[pos_t])])
     path = [end]
     while pred[path[-1]] >= 0:
         path.append(int(pred[path[-1]]))
-    nodes = np.asarray(path[::-1], dtype=np.int64)
+    nodes = used[np.asarray(path[::-1], dtype=np.int64)]
     # the face of each segment
     key = np.minimum(sa, sb) * N + np.maximum(sa, sb)
     order = np.argsort(key)
@@ -129,4 +155,4 @@ def trace_level_curve(
     qk = np.minimum(qa, qb) * N + np.maximum(qa, qb)
     faces = sf[order][np.searchsorted(key[order], qk)]
     tt = np.where(nodes >= n, t_edge[np.maximum(nodes - n, 0)], 0.0)
-    return LevelPath(points=pos[nodes], nodes=nodes, t=tt, faces=faces, values=w)
+    return LevelPath(points=position(nodes), nodes=nodes, t=tt, faces=faces, values=w)

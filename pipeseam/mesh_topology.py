@@ -236,23 +236,33 @@ class MeshTopology:
     @cached_property
     def halfedges(self) -> np.ndarray:
         F = self.F
-        return np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2)
+        he = np.empty((len(F), 3, 2), dtype=F.dtype)
+        he[:, :, 0] = F
+        he[:, :2, 1] = F[:, 1:]
+        he[:, 2, 1] = F[:, 0]
+        return he.reshape(-1, 2)
 
     @cached_property
-    def _edge_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _edge_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Edges, halfedge -> edge, halfedges sorted by edge, and the sorted position of
+        each edge's first halfedge: from one stable sort of the halfedges' edge keys."""
         he = self.halfedges
         n = self.n_vertices
-        key = np.minimum(he[:, 0], he[:, 1]) * n + np.maximum(he[:, 0], he[:, 1])
+        lo = np.minimum(he[:, 0], he[:, 1])
+        hi = np.maximum(he[:, 0], he[:, 1])
+        key = lo * n + hi
         order = np.argsort(key, kind="stable")
         ks = key[order]
-        new = np.ones(len(ks), bool)
-        new[1:] = ks[1:] != ks[:-1]
+        new = np.empty(len(order), bool)
+        new[:1] = True
+        np.not_equal(ks[1:], ks[:-1], out=new[1:])
         ids = np.cumsum(new) - 1
-        inv = np.empty(len(ks), dtype=np.int64)
+        inv = np.empty(len(order), dtype=np.int64)
         inv[order] = ids
-        uk = ks[new]
-        edges = np.stack([uk // n, uk % n], axis=1)
-        return edges, inv, order
+        pos = np.flatnonzero(new)
+        first = order[pos]
+        edges = np.stack([lo[first], hi[first]], axis=1)
+        return edges, inv, order, pos
 
     @cached_property
     def edges(self) -> np.ndarray:
@@ -271,15 +281,14 @@ class MeshTopology:
     def edge_halfedges(self) -> np.ndarray:
         """(E, 2) int64: the halfedges of each edge (-1 where the edge has one; a third or
         later halfedge of a non-manifold edge is not listed)."""
-        order = self._halfedge_order
-        es = self.halfedge_edge[order]
-        first = np.ones(len(es), bool)
-        first[1:] = es[1:] != es[:-1]
+        _, _, order, pos = self._edge_index  # edge e's halfedges start at sorted position pos[e]
         out = np.full((len(self.edges), 2), -1, dtype=np.int64)
-        out[es[first], 0] = order[first]
-        second = np.zeros(len(es), bool)
-        second[1:] = ~first[1:] & first[:-1]
-        out[es[second], 1] = order[second]
+        out[:, 0] = order[pos]
+        nxt = pos + 1  # the second halfedge, if the next edge does not start there
+        two = np.ones(len(pos), bool)
+        two[:-1] = nxt[:-1] < pos[1:]
+        two[-1] = nxt[-1] < len(order)
+        out[two, 1] = order[nxt[two]]
         return out
 
     @cached_property
@@ -299,9 +308,9 @@ class MeshTopology:
     def adjacency(self) -> sp.csr_matrix:
         n = self.n_vertices
         e = self.edges
-        A = sp.coo_matrix(
-            (np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)
-        ).tocsr()
+        i = np.concatenate([e[:, 0], e[:, 1]])
+        j = np.concatenate([e[:, 1], e[:, 0]])
+        A = sp.coo_matrix((np.ones(2 * len(e)), (i, j)), shape=(n, n)).tocsr()
         A.sort_indices()
         return A
 

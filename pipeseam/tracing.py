@@ -10,6 +10,7 @@ guide for the band in which the streamline function is solved
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,24 +101,6 @@ def _first_face(topo: MeshTopology, v: int, d: np.ndarray, exclude: int = -1) ->
     return best
 
 
-def _face_frames(topo: MeshTopology, face_dir: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """2-D corner coordinates (k, 3, 2) and directions (k, 2) of triangles in their own planes."""
-    V, F = topo.V, topo.F[faces]
-    o = V[F[:, 0]]
-    e1 = V[F[:, 1]] - o
-    l1 = np.linalg.norm(e1, axis=1)
-    ex = e1 / l1[:, None]
-    ey = np.cross(topo.face_normals[faces], ex)
-    e2 = V[F[:, 2]] - o
-    C = np.zeros((len(F), 3, 2))
-    C[:, 1, 0] = l1
-    C[:, 2, 0] = (e2 * ex).sum(1)
-    C[:, 2, 1] = (e2 * ey).sum(1)
-    fd = face_dir[faces]
-    D = np.stack([(fd * ex).sum(1), (fd * ey).sum(1)], axis=1)
-    return C, D
-
-
 def trace_streamline(
     topo: MeshTopology, face_dir: np.ndarray, start: int, target_loop: np.ndarray, max_steps: int | None = None
 ) -> Streamline:
@@ -137,12 +120,24 @@ def trace_streamline(
     ef = topo.edge_faces
     E = topo.edges
     frames: dict[int, tuple[list, list]] = {}
+    fnormals = topo.face_normals
 
     def frame(g: int) -> tuple[list, list]:
-        """2-D corners and direction of triangle g in its own plane (computed once per triangle)."""
+        """2-D corners and direction of triangle g in its own plane (computed once per
+        triangle, in plain floats): x along the side from corner 0 to corner 1, y = n x x."""
         if g not in frames:
-            C, D = _face_frames(topo, face_dir, np.array([g]))
-            frames[g] = (C[0].tolist(), D[0].tolist())
+            (ox, oy, oz), (p1x, p1y, p1z), (p2x, p2y, p2z) = V[F[g]].tolist()
+            nx, ny, nz = fnormals[g].tolist()
+            fx, fy, fz = face_dir[g].tolist()
+            ax, ay, az = p1x - ox, p1y - oy, p1z - oz
+            l1 = math.sqrt(ax * ax + ay * ay + az * az)
+            ax, ay, az = ax / l1, ay / l1, az / l1
+            bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+            cx, cy, cz = p2x - ox, p2y - oy, p2z - oz
+            frames[g] = (
+                [[0.0, 0.0], [l1, 0.0], [cx * ax + cy * ay + cz * az, cx * bx + cy * by + cz * bz]],
+                [fx * ax + fy * ay + fz * az, fx * bx + fy * by + fz * bz],
+            )
         return frames[g]
     in_b = np.zeros(topo.n_vertices, bool)
     in_b[target_loop] = True

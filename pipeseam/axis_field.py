@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
 from pipeseam.cross_field import QUARTER, CrossField
 from pipeseam.errors import SeamError
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, cross, row_dot
 
 __all__ = ["AxisField", "relative_matchings", "axis_field", "loop_to_loop_path", "edge_ids"]
 
@@ -146,8 +146,8 @@ def axis_field(cf: CrossField, loops: list[np.ndarray]) -> AxisField:
         axis = axis * (1.0 if (tt * axis[path]).sum() >= 0 else -1.0)
     else:
         axis = axis * _orientation(topo, loops, axis)[:, None]
-    psi = np.arctan2((axis * frames.e2).sum(1), (axis * frames.e1).sum(1))
-    circ = np.cross(frames.normals, axis)
+    psi = np.arctan2(row_dot(axis, frames.e2), row_dot(axis, frames.e1))
+    circ = cross(frames.normals, axis)
     return AxisField(axis=axis, circumferential=circ, psi=psi, misalignment=xi, path=path, consistent=odd == 0)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from pipeseam.curvature import tangent_frames
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, row_dot, take_rows
 
 __all__ = ["FrameField", "CrossField", "wrap_angle", "misalignment"]
 
@@ -53,16 +53,16 @@ class FrameField:
         N = topo.vertex_normals if normals is None else normals
         e1, e2 = tangent_frames(N)
         i, j = topo.edges[:, 0], topo.edges[:, 1]
-        ni, nj = N[i], N[j]
-        c = (ni * nj).sum(1)
-        t = e1[i]
-        t = t - ((nj * t).sum(1) / np.maximum(1.0 + c, 1e-12))[:, None] * (ni + nj)
-        rho = np.arctan2((t * e2[j]).sum(1), (t * e1[j]).sum(1))
+        ni, nj = take_rows(N, i), take_rows(N, j)
+        c = row_dot(ni, nj)
+        t = take_rows(e1, i)
+        t = t - (row_dot(nj, t) / np.maximum(1.0 + c, 1e-12))[:, None] * (ni + nj)
+        rho = np.arctan2(row_dot(t, take_rows(e2, j)), row_dot(t, take_rows(e1, j)))
         return cls(topo=topo, normals=N, e1=e1, e2=e2, rho=rho)
 
     def angle_of(self, vectors: np.ndarray) -> np.ndarray:
         """(n,) angles of tangent vectors (n, 3) in the vertex frames."""
-        return np.arctan2((vectors * self.e2).sum(1), (vectors * self.e1).sum(1))
+        return np.arctan2(row_dot(vectors, self.e2), row_dot(vectors, self.e1))
 
     def vector(self, phi: np.ndarray) -> np.ndarray:
         """(n, 3) unit tangent vectors of angles ``phi`` (n,)."""
@@ -74,14 +74,16 @@ class FrameField:
         Applied to RoSy vectors ``z = exp(i N phi)``, it sums the neighbours' directions
         carried into each vertex's frame; ``weights`` (E,) default to 1.
         """
-        n = self.topo.n_vertices
-        i, j = self.topo.edges[:, 0], self.topo.edges[:, 1]
+        topo = self.topo
+        n = topo.n_vertices
         w = np.exp(1j * N * self.rho)
         if weights is not None:
             w = w * weights
         # into i from j: phi_j - rho ; into j from i: phi_i + rho
-        T = sp.coo_matrix((np.r_[np.conj(w), w], (np.r_[i, j], np.r_[j, i])), shape=(n, n))
-        return T.tocsr()
+        data = w[topo.adjacency_edges]
+        np.conjugate(data, out=data, where=topo.adjacency_forward)
+        A = topo.adjacency
+        return sp.csr_matrix((data, A.indices.copy(), A.indptr.copy()), shape=(n, n))
 
 
 @dataclass
@@ -120,11 +122,10 @@ class CrossField:
         """(m,) int singularity index of each triangle (Eq. 6)."""
         topo = self.frames.topo
         _, dth = self.matchings()
-        F = topo.F
         fe = topo.face_edges
         # sign +1 where side k of the face runs along the stored edge direction (i -> j)
-        s = np.where(topo.edges[fe, 0] == F, 1.0, -1.0)
-        tot = (s * dth[fe]).sum(1)
+        s = topo.face_edge_sign
+        tot = s[:, 0] * dth[fe[:, 0]] + s[:, 1] * dth[fe[:, 1]] + s[:, 2] * dth[fe[:, 2]]
         return -np.round(tot / QUARTER).astype(np.int64)
 
     def count_singularities(self) -> int:

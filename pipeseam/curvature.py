@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, cross, row_norm
 
 __all__ = ["Curvature", "principal_curvature", "tangent_frames"]
 
@@ -53,9 +53,9 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.zeros_like(n)
     idx = np.argmin(np.abs(n), axis=1)
     a[np.arange(len(n)), idx] = 1.0
-    e1 = np.cross(n, a)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(n, e1)
+    e1 = cross(n, a)
+    e1 /= row_norm(e1)[:, None]
+    e2 = cross(n, e1)
     return e1, e2
 
 
@@ -243,7 +243,7 @@ def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int):
         nf = Nc - dd * E1 - ee * E2
         NfitT[:, s:t] = nf / np.sqrt((nf * nf).sum(0))
     d1 = np.ascontiguousarray(d1T.T)
-    d2 = np.cross(N, d1)
+    d2 = cross(N, d1)
     return k1, k2, d1, d2, np.ascontiguousarray(NfitT.T)
 
 

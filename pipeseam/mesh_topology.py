@@ -83,13 +83,21 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     if rep.any():
         f = int(np.flatnonzero(rep)[0])
         raise MeshError(f"{int(rep.sum())} degenerate triangles repeat a vertex (first: face {f} = {F[f].tolist()})")
-    e01 = V[F[:, 1]] - V[F[:, 0]]
-    e02 = V[F[:, 2]] - V[F[:, 0]]
-    area2 = np.linalg.norm(np.cross(e01, e02), axis=1)
-    scale2 = np.maximum((e01**2).sum(1), (e02**2).sum(1))
+    # triangles ordered by their lowest vertex: neighbouring triangles sit close in memory,
+    # which speeds every later gather on large meshes from unordered (e.g. Delaunay) input
+    key = F.min(axis=1)
+    perm = None
+    if np.any(key[1:] < key[:-1]):
+        perm = np.argsort(key, kind="stable")
+    topo = MeshTopology(V, F if perm is None else F[perm])
+    # zero-area triangles, from the geometry the topology keeps (named by input index)
+    area2 = topo._double_areas
+    sq = topo._face_geometry[2]
+    scale2 = np.maximum(sq[0], sq[2])  # sides from corner 0
     zero = area2 <= 1e-12 * np.maximum(scale2, np.finfo(float).tiny)
     if zero.any():
-        f = int(np.flatnonzero(zero)[0])
+        bad = np.flatnonzero(zero) if perm is None else np.sort(perm[zero])
+        f = int(bad[0])
         raise MeshError(
             f"{int(zero.sum())} degenerate (zero-area) triangles (first: face {f} = {F[f].tolist()})"
         )
@@ -98,13 +106,7 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     if not used.all():
         i = int(np.flatnonzero(~used)[0])
         raise MeshError(f"{int((~used).sum())} vertices are not used by any triangle (first: vertex {i})")
-
-    # triangles ordered by their lowest vertex: neighbouring triangles sit close in memory,
-    # which speeds every later gather on large meshes from unordered (e.g. Delaunay) input
-    key = F.min(axis=1)
-    if np.any(key[1:] < key[:-1]):
-        F = F[np.argsort(key, kind="stable")]
-    topo = MeshTopology(V, F)
+    F = topo.F
     # edges with more than two faces, or used twice in the same direction
     he = topo.halfedges
     ecount = np.bincount(topo.halfedge_edge, minlength=len(topo.edges))
@@ -156,7 +158,36 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
 
 def _rowdot(a: np.ndarray) -> np.ndarray:
     """(k,) squared norms of the rows of a (k, 3) array."""
-    return a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
+    return np.einsum("ij,ij->i", a, a)
+
+
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) dot products of the rows of two (k, 3) arrays (``(a * b).sum(1)``, faster)."""
+    return np.einsum("ij,ij->i", a, b)
+
+
+def row_norm(a: np.ndarray) -> np.ndarray:
+    """(k,) Euclidean norms of the rows of a (k, 3) array."""
+    return np.sqrt(np.einsum("ij,ij->i", a, a))
+
+
+def take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` for an integer index array (``np.take`` along axis 0, faster for 2-D ``a``)."""
+    return np.take(a, idx, axis=0)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of two (k, 3) arrays (``np.cross``, without its temporaries)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
 
 
 def _coldot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -315,18 +346,47 @@ class MeshTopology:
         return A
 
     @cached_property
+    def adjacency_edges(self) -> np.ndarray:
+        """(nnz,) int64: the edge (index into ``edges``) of each stored entry of ``adjacency``,
+        so that matrices on the same pattern are filled without a sort."""
+        A = self.adjacency
+        n = self.n_vertices
+        r = np.repeat(np.arange(n), np.diff(A.indptr))
+        c = A.indices.astype(np.int64)
+        key = np.minimum(r, c) * n + np.maximum(r, c)
+        return np.searchsorted(self.edges[:, 0] * n + self.edges[:, 1], key)
+
+    @cached_property
+    def adjacency_forward(self) -> np.ndarray:
+        """(nnz,) bool: whether each stored entry ``(i, j)`` of ``adjacency`` has ``i < j``."""
+        A = self.adjacency
+        r = np.repeat(np.arange(self.n_vertices), np.diff(A.indptr))
+        return r < A.indices
+
+    @cached_property
+    def face_edge_sign(self) -> np.ndarray:
+        """(m, 3) float: +1 where side k of a face (corner k -> k+1) runs along its stored edge
+        ``edges[face_edges[f, k]]`` (from the lower vertex index to the higher), else -1."""
+        F = self.F
+        nxt = np.empty_like(F)
+        nxt[:, :2] = F[:, 1:]
+        nxt[:, 2] = F[:, 0]
+        return np.where(F < nxt, 1.0, -1.0)
+
+    @cached_property
     def edge_lengths(self) -> np.ndarray:
         e = self.edges
-        return np.linalg.norm(self.V[e[:, 1]] - self.V[e[:, 0]], axis=1)
+        return row_norm(take_rows(self.V, e[:, 1]) - take_rows(self.V, e[:, 0]))
 
     @cached_property
     def mean_edge_length(self) -> float:
         return float(self.edge_lengths.mean())
 
     @cached_property
-    def _face_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """(m, 3) unnormalised face normals and (3, m) dot products of the two sides
-        leaving each corner (``|a| |b| cos`` of the corner's angle), from one pass."""
+    def _face_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """From one pass over the triangles' sides: (m, 3) unnormalised face normals, (3, m)
+        dot products of the two sides leaving each corner (``|a| |b| cos`` of its angle),
+        and (3, m) squared side lengths (side k runs from corner k to corner k+1)."""
         VT = np.ascontiguousarray(self.V.T)
         P = [VT[:, self.F[:, k]] for k in range(3)]
         s = [P[1] - P[0], P[2] - P[1], P[0] - P[2]]  # side k: corner k -> k+1
@@ -336,7 +396,8 @@ class MeshTopology:
         nrm[:, 1] = a[2] * b[0] - a[0] * b[2]
         nrm[:, 2] = a[0] * b[1] - a[1] * b[0]
         dots = -np.stack([_coldot(s[k], s[(k + 2) % 3]) for k in range(3)])
-        return nrm, dots
+        sq = np.stack([_coldot(s[k], s[k]) for k in range(3)])
+        return nrm, dots, sq
 
     @cached_property
     def _double_areas(self) -> np.ndarray:
@@ -346,6 +407,12 @@ class MeshTopology:
     @cached_property
     def face_normals_unnormalized(self) -> np.ndarray:
         return self._face_geometry[0]
+
+    @cached_property
+    def longest_side_sq(self) -> np.ndarray:
+        """(m,) squared length of each triangle's longest side."""
+        sq = self._face_geometry[2]
+        return np.maximum(np.maximum(sq[0], sq[1]), sq[2])
 
     @cached_property
     def face_areas(self) -> np.ndarray:
@@ -404,27 +471,39 @@ class MeshTopology:
         """Vertices whose incident triangles form more than one fan (edges must be manifold).
 
         Corners are chained around their vertex (corner at v in f -> the corner at v in the
-        triangle across f's edge leaving v); pointer doubling labels each fan by its last
-        corner (open fans) or its smallest corner (closed fans), and the fans at a vertex
-        are its distinct labels.
+        triangle across f's edge leaving v). A vertex has ``degree - corners`` open fans, so
+        two or more of them make it non-manifold; otherwise the chain is walked from the
+        start of its open fan (or any corner) and must reach all of the vertex's corners.
         """
         F = self.F
+        n = self.n_vertices
         m3 = 3 * len(F)
         eh = self.edge_halfedges
-        both = eh[(eh >= 0).all(1)]
-        twin = np.arange(m3)
-        twin[both[:, 0]] = both[:, 1]
-        twin[both[:, 1]] = both[:, 0]
+        both = eh[eh[:, 1] >= 0]
         c = np.arange(m3)
-        has = twin != c
+        # the next corner of the same triangle, where the twin of a halfedge ends
+        after = c.reshape(-1, 3)[:, [1, 2, 0]].ravel()
         nxt = c.copy()
-        t = twin[has]
-        nxt[has] = 3 * (t // 3) + (t % 3 + 1) % 3
-        ptr, mn = nxt.copy(), np.minimum(c, nxt)
-        steps = int(np.ceil(np.log2(max(int(self.degree.max()), 2)))) + 2
-        for _ in range(steps):
-            mn = np.minimum(mn, mn[ptr])
-            ptr = ptr[ptr]
-        label = np.where(nxt[ptr] == ptr, ptr, mn)
-        fans = np.bincount(F.ravel()[label == c], minlength=self.n_vertices)
-        return np.flatnonzero(fans > 1)
+        nxt[both[:, 0]] = after[both[:, 1]]
+        nxt[both[:, 1]] = after[both[:, 0]]
+        Fr = F.ravel()
+        corners = np.bincount(Fr, minlength=n)
+        bad = (self.degree - corners) > 1
+        start = np.empty(n, np.int64)
+        start[Fr] = c
+        has_pred = np.zeros(m3, bool)
+        has_pred[nxt[nxt != c]] = True
+        first = np.flatnonzero(~has_pred)  # the first corner of each open fan
+        start[Fr[first]] = first
+        v = np.flatnonzero(~bad & (corners > 0))
+        cur = s0 = start[v]
+        seen = np.minimum(corners, 1)
+        for _ in range(int(corners.max())):  # no walk is longer than its vertex's corners
+            nc = nxt[cur]
+            go = (nc != cur) & (nc != s0)
+            v, cur, s0 = v[go], nc[go], s0[go]
+            if len(v) == 0:
+                break
+            seen[v] += 1
+        bad |= seen != corners
+        return np.flatnonzero(bad)

@@ -153,8 +153,7 @@ def estimate_axis_field(
 
 def _median_aspect(topo: MeshTopology) -> float:
     """Median over triangles of longest edge / its altitude (about 1.15 for equilateral)."""
-    L = topo.edge_lengths[topo.face_edges].max(1)
-    return float(np.median(L * L / (2.0 * topo.face_areas)))
+    return float(np.median(topo.longest_side_sq / (2.0 * topo.face_areas)))
 
 
 def _streamline_curve(topo: MeshTopology, axis, loops, start: int, anisotropy: float, weight, use_trace=True):

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, row_dot, row_norm, take_rows
 
 __all__ = [
     "edge_misalignment",
@@ -34,10 +34,10 @@ def default_start(topo: MeshTopology, loop: np.ndarray) -> int:
 def edge_misalignment(topo: MeshTopology, axis: np.ndarray) -> np.ndarray:
     """(E,) Eq. 12: mean over both end vertices of the N = 2 misalignment of the edge with the axis."""
     i, j = topo.edges.T
-    u = topo.V[j] - topo.V[i]
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    ci = np.clip(np.abs((u * axis[i]).sum(1)), 0, 1)
-    cj = np.clip(np.abs((u * axis[j]).sum(1)), 0, 1)
+    u = take_rows(topo.V, j) - take_rows(topo.V, i)
+    u /= row_norm(u)[:, None]
+    ci = np.clip(np.abs(row_dot(u, take_rows(axis, i))), 0, 1)
+    cj = np.clip(np.abs(row_dot(u, take_rows(axis, j))), 0, 1)
     # xi(angle, 0) with N = 2 is (1 - cos 2a) / 2 = sin^2 a = 1 - cos^2 a
     return 0.5 * ((1 - ci**2) + (1 - cj**2))
 

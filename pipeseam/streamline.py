@@ -29,7 +29,7 @@ from scipy.sparse.linalg import splu
 
 from pipeseam.errors import MeshError, SeamError
 from pipeseam.level_curve import trace_level_curve
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, cross, row_dot, row_norm, take_rows
 
 __all__ = [
     "CircumferentialFunction",
@@ -155,10 +155,10 @@ def _streamline_function(
     F = topo.F
     n = topo.n_vertices
     fn = topo.face_normals
-    u = axis[F].sum(1)
-    u -= (u * fn).sum(1, keepdims=True) * fn
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-    c = np.cross(fn, u)
+    u = take_rows(axis, F[:, 0]) + take_rows(axis, F[:, 1]) + take_rows(axis, F[:, 2])
+    u -= row_dot(u, fn)[:, None] * fn
+    u /= np.maximum(row_norm(u), 1e-300)[:, None]
+    c = cross(fn, u)
     G, A = _basis_gradients(topo)
     gu = np.einsum("mkd,md->mk", G, u)
     gc = np.einsum("mkd,md->mk", G, c)
@@ -182,7 +182,7 @@ def _streamline_function(
 
     # axial coordinate sigma (0 on loop A, 1 on loop B); |grad sigma| ~ C(s) / h_s
     sigma = solve(anisotropy * Scc + Suu, sigma_fixed[0], sigma_fixed[1], None)
-    gs = np.linalg.norm(np.einsum("mkd,mk->md", G, sigma[F]), axis=1)
+    gs = row_norm(np.einsum("mkd,mk->md", G, sigma[F]))
     # weight w of the circumferential term: the exact streamline function g(theta_true) is a
     # minimiser when w h_s g' / h_theta depends on s only, i.e. w = C(s) / (h_s |grad g|);
     # a fixed-point iteration on |grad theta| reaches it
@@ -191,7 +191,7 @@ def _streamline_function(
     for it in range(1 + reweight):
         S = anisotropy * Suu + w[:, None, None] * Scc
         theta = solve(S, theta_fixed[0], theta_fixed[1], J if has_j else None)
-        gt = np.linalg.norm(np.einsum("mkd,mk->md", G, theta[F] + J), axis=1)
+        gt = row_norm(np.einsum("mkd,mk->md", G, theta[F] + J))
         if it < reweight:
             w = gs / np.maximum(gt, 1e-300)
             w /= np.mean(w)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeseam.errors import SeamError
-from pipeseam.mesh_topology import MeshTopology
+from pipeseam.mesh_topology import MeshTopology, row_dot, row_norm, take_rows
 from pipeseam.seam_insertion import sliver_snaps
 
 __all__ = ["Streamline", "face_directions", "trace_streamline"]
@@ -70,9 +70,10 @@ class Streamline:
 def face_directions(topo: MeshTopology, axis: np.ndarray) -> np.ndarray:
     """(m, 3) unit per-triangle directions: the corner average projected into the triangle."""
     fn = topo.face_normals
-    u = axis[topo.F].sum(1)
-    u -= (u * fn).sum(1, keepdims=True) * fn
-    return u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    F = topo.F
+    u = take_rows(axis, F[:, 0]) + take_rows(axis, F[:, 1]) + take_rows(axis, F[:, 2])
+    u -= row_dot(u, fn)[:, None] * fn
+    return u / np.maximum(row_norm(u), 1e-300)[:, None]
 
 
 def _first_face(topo: MeshTopology, v: int, d: np.ndarray, exclude: int = -1) -> int:

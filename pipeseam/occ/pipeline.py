@@ -81,15 +81,16 @@ def _same_area(a: object, b: object, rel: float = 1e-6,
     """Whether two shapes have the same total area to ``rel`` (of ``scale``, default
     the area of ``a``).
 
-    ``BRepGProp`` first (fast); when it differs by less than 1e-4 relative, which
-    is how far it drifts on rational B-spline sweeps, the accurate Gauss-Legendre
-    integration of the write-back's ``_area`` module decides.
+    ``BRepGProp`` first (fast); when it differs by less than 1e-2 relative (it drifts
+    by 1e-4 on rational B-spline sweeps, up to 1e-3 on small ones: ``_compare``'s
+    ``_DRIFT_REL``), the accurate Gauss-Legendre integration of the write-back's
+    ``_area`` module decides.
     """
     a0, a1 = _area(a), _area(b)
     scale = max(abs(a0) if scale is None else scale, 1e-300)
     if abs(a1 - a0) <= rel * scale:
         return True, a0, a1
-    if abs(a1 - a0) <= 1e-4 * scale:
+    if abs(a1 - a0) <= 1e-2 * scale:
         try:
             from ._area import shape_area
         except ImportError:  # pragma: no cover - the helper is part of the write-back

@@ -86,7 +86,7 @@ def principal_curvature(
     ring = _Rings(topo)
     N = topo.vertex_normals
     for _ in range(passes - 1):
-        N = _fit(topo, ring, N, chunk)[4]
+        N = _fit(topo, ring, N, chunk, normals_only=True)[4]
     k1, k2, d1, d2, N = _fit(topo, ring, N, chunk)
     return Curvature(k1=k1, k2=k2, d1=d1, d2=d2, normals=N)
 
@@ -179,11 +179,12 @@ def _local(d, nj, E1, E2, Nc, h):
     return x, y, z, gx, gy
 
 
-def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int):
+def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int, normals_only: bool = False):
     """One batched fit with normals ``N``; returns k1, k2, d1, d2 and the fitted normals.
 
     Each batch of ``chunk`` vertices is carried from the ring sums to the curvatures in
-    one go, so that its arrays stay in cache however large the mesh.
+    one go, so that its arrays stay in cache however large the mesh. With
+    ``normals_only`` only the fitted normals are computed (the others are None).
     """
     e1, e2 = tangent_frames(N)
     VT, NT = np.ascontiguousarray(topo.V.T), np.ascontiguousarray(N.T)
@@ -200,8 +201,8 @@ def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int):
         k = t - s
         sl = slots[:, s:t]
         E1, E2, Nc = E1T[:, s:t], E2T[:, s:t], NT[:, s:t]
-        d = VT[:, sl] - VT[:, None, s:t]  # (3, D, k); zero in the padding slots
-        loc = _local(d, NT[:, sl], E1[:, None], E2[:, None], Nc[:, None], h[s:t])
+        d = np.take(VT, sl, axis=1) - VT[:, None, s:t]  # (3, D, k); zero in the padding slots
+        loc = _local(d, np.take(NT, sl, axis=1), E1[:, None], E2[:, None], Nc[:, None], h[s:t])
         Pk, Sk = P[:, :, :k], S[:, :k]
         _monomials(*loc, Pk.transpose(1, 0, 2))
         Pk.sum(0, out=Sk)
@@ -214,6 +215,10 @@ def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int):
             first = np.r_[0, np.flatnonzero(re[1:] != re[:-1]) + 1]
             Sk[:, re[first] - s] += np.add.reduceat(Pe, first, axis=1)
         a, b, c2, dd, ee = _solve_normal_equations(Sk, cnt[s:t])
+        nf = Nc - dd * E1 - ee * E2
+        NfitT[:, s:t] = nf / np.sqrt((nf * nf).sum(0))
+        if normals_only:
+            continue
         # shape operator S = I^-1 II of z = h(x, y) at the origin, closed form for 2x2
         w = -1.0 / np.sqrt(1.0 + dd * dd + ee * ee)
         I11, I12, I22 = 1 + dd * dd, dd * ee, 1 + ee * ee
@@ -240,8 +245,8 @@ def _fit(topo: MeshTopology, ring: _Rings, N: np.ndarray, chunk: int):
         t3 = w0 * (E1 + dd * Nc) + w1 * (E2 + ee * Nc)
         t3 -= (t3 * Nc).sum(0) * Nc
         d1T[:, s:t] = t3 / np.sqrt((t3 * t3).sum(0))
-        nf = Nc - dd * E1 - ee * E2
-        NfitT[:, s:t] = nf / np.sqrt((nf * nf).sum(0))
+    if normals_only:
+        return None, None, None, None, np.ascontiguousarray(NfitT.T)
     d1 = np.ascontiguousarray(d1T.T)
     d2 = cross(N, d1)
     return k1, k2, d1, d2, np.ascontiguousarray(NfitT.T)

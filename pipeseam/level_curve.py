@@ -42,6 +42,12 @@ class LevelPath:
     values: np.ndarray
 
 
+def _changes_sign(w: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m,) bool: triangles whose corner values reach both <= 0 and >= 0."""
+    a, b, c = w[F[:, 0]], w[F[:, 1]], w[F[:, 2]]
+    return (np.minimum(np.minimum(a, b), c) <= 0.0) & (np.maximum(np.maximum(a, b), c) >= 0.0)
+
+
 def trace_level_curve(
     topo: MeshTopology,
     values: np.ndarray,
@@ -76,8 +82,7 @@ def trace_level_curve(
     w[start] = 0.0
     # only triangles whose values change sign (or vanish) can hold the level curve;
     # snapping below only moves values onto 0, so their edges hold every crossing
-    wf = w[F]
-    cand = (wf.min(1) <= 0.0) & (wf.max(1) >= 0.0)
+    cand = _changes_sign(w, F)
     ce_all = np.unique(fe[cand])
     ce_all = ce_all[near[E[ce_all, 0]] & near[E[ce_all, 1]]]
     for _ in range(4):
@@ -99,8 +104,7 @@ def trace_level_curve(
     t_edge[ce] = a[crossing] / (a[crossing] - b[crossing])
     zero = (w == 0.0) & near
     # level nodes per face: zero corners (ids v) and crossed sides (ids n + e)
-    wf = w[F]
-    fs_all = np.flatnonzero((wf.min(1) <= 0.0) & (wf.max(1) >= 0.0) & near[F].all(1))
+    fs_all = np.flatnonzero(_changes_sign(w, F) & near[F[:, 0]] & near[F[:, 1]] & near[F[:, 2]])
     Fc, fec = F[fs_all], fe[fs_all]
     node_ids = np.concatenate([np.where(zero[Fc], Fc, -1), np.where(cross[fec], n + fec, -1)], axis=1)
     seg_a, seg_b, seg_f = [], [], []

@@ -67,8 +67,8 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
     """
     V, F = _as_arrays(vertices, faces)
     n = len(V)
-    bad = ~np.isfinite(V).all(axis=1)
-    if bad.any():
+    if not np.isfinite(V).all():
+        bad = ~np.isfinite(V).all(axis=1)
         i = int(np.flatnonzero(bad)[0])
         raise MeshError(
             f"{int(bad.sum())} vertices have NaN or infinite coordinates (first: vertex {i} = {V[i]})"
@@ -85,7 +85,7 @@ def validate_mesh(vertices, faces, *, max_loops: int | None = 2, min_loops: int 
         raise MeshError(f"{int(rep.sum())} degenerate triangles repeat a vertex (first: face {f} = {F[f].tolist()})")
     # triangles ordered by their lowest vertex: neighbouring triangles sit close in memory,
     # which speeds every later gather on large meshes from unordered (e.g. Delaunay) input
-    key = F.min(axis=1)
+    key = np.minimum(np.minimum(F[:, 0], F[:, 1]), F[:, 2])
     perm = None
     if np.any(key[1:] < key[:-1]):
         perm = np.argsort(key, kind="stable")

@@ -267,7 +267,7 @@ def band_function(
     n = topo.n_vertices
     d = dijkstra(topo.adjacency, directed=False, unweighted=True, indices=guide, limit=rings + 0.5, min_only=True)
     inband = np.isfinite(d)
-    fmask = inband[topo.F].all(1)
+    fmask = inband[topo.F[:, 0]] & inband[topo.F[:, 1]] & inband[topo.F[:, 2]]
     if fmask.sum() > 0.6 * len(topo.F):
         return None
     sub_old = np.flatnonzero(inband)

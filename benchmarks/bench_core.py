@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from pipeseam._blas import one_blas_thread
 from pipeseam.analytic import bent_pipe
 from pipeseam.axis_field import axis_field
 from pipeseam.cross_field import CrossField, FrameField
@@ -30,8 +31,13 @@ def _t(f, *a, **k):
     return out, time.perf_counter() - t
 
 
+@one_blas_thread
 def stages(V, F) -> dict[str, float]:
-    """Seconds per stage; the sum of a method's stages is its whole solve."""
+    """Seconds per stage; the sum of a method's stages is its whole solve.
+
+    Run with one BLAS thread, as ``solve_seam`` runs (:mod:`pipeseam._blas`), so that the
+    stage rows measure what the entry point does.
+    """
     (V, F, topo), t_val = _t(validate_mesh, V, F)
     loops = topo.loops
     curv, t_curv = _t(principal_curvature, V, F, topo)

@@ -140,16 +140,18 @@ def seam_options(options: dict[str, Any]) -> dict[str, Any]:
 
 def cli_number(name: str, check: Callable[[str, Any], Any] = positive
                ) -> Callable[[str], Any]:
-    """An argparse ``type=`` that parses a float and applies ``check`` to it.
+    """An argparse ``type=`` that parses a float (an int for :func:`count`) and applies
+    ``check`` to it.
 
     argparse turns the error into ``pipeseam: error: argument --NAME: ...`` (exit 2).
     """
 
     def parse(text: str) -> Any:
         try:
-            value = float(text)
+            value = int(text) if check is count else float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+            what = "an integer" if check is count else "a number"
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
         try:
             return check(name, value)
         except OptionError as exc:
@@ -294,3 +296,11 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     with atomic_output(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+def default_jobs() -> int:
+    """The cores this process may use (the default of ``--jobs``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)

@@ -4,12 +4,20 @@
 
     pipeseam seam INPUT -o OUTPUT [--report REPORT.json] [--mode split|seam]
                   [--method continuous|edge|dijkstra] [--tolerance T] [--no-groups]
-                  [--quiet]
+                  [--jobs N] [--quiet]
     pipeseam mesh INPUT -o OUTPUT.msh|.vtk|.inp [--size H] [--min-around N]
                   [--report REPORT.json] [--png PICTURE.png] [--quiet]
+    pipeseam seam|mesh INPUT... -o OUTDIR/ [--jobs N] [--scheduler ADDRESS] [...]
 
-Exit status 0 on success, 2 on bad input (a one-line ``pipeseam: error: ...``
-message on stderr, no traceback), 130 when interrupted (Ctrl-C).  Numeric options
+Several inputs, or an output that is a folder (an existing one, or a name ending in
+``/``), make a batch (:mod:`pipeseam.batch`): one output and one report per input in
+the folder, and ``summary.json``; ``--jobs`` files side by side (default: the cores),
+``--scheduler`` on a Dask cluster.  With one input, ``--jobs`` solves the model's
+groups of pipe faces side by side (the same result for every value).
+
+Exit status 0 on success, 1 when some files of a batch failed (each is named), 2 on
+bad input (a one-line ``pipeseam: error: ...`` message on stderr, no traceback), 130
+when interrupted (Ctrl-C).  Numeric options
 must be positive finite numbers (checked by :mod:`pipeseam._options`, as in the Python
 API); outputs may not overwrite the input; every file is written atomically, so a
 failure or an interrupt leaves no half-written output.
@@ -30,6 +38,7 @@ from . import _options
 __all__ = ["main", "seam_file"]
 
 EXIT_OK = 0
+EXIT_SOME_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
@@ -44,8 +53,10 @@ def _parser() -> argparse.ArgumentParser:
                 description="Axially aligned seams on the pipe faces of B-rep models.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("seam", help="seam every pipe face of a STEP/BREP model")
-    s.add_argument("input", help="input model (.step, .stp, .brep)")
-    s.add_argument("-o", "--output", required=True, help="output model (.step, .stp, .brep)")
+    s.add_argument("inputs", nargs="+", metavar="input",
+                   help="input model(s) (.step, .stp, .brep)")
+    s.add_argument("-o", "--output", required=True,
+                   help="output model (.step, .stp, .brep), or a folder for a batch")
     s.add_argument("--report", help="write the JSON report here")
     s.add_argument("--mode", choices=("split", "seam"), default="split",
                    help="split: cut pipe faces into 4-sided patches (default); "
@@ -63,10 +74,15 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-groups", action="store_true",
                    help="seam every pipe face on its own (default: connected faces as "
                         "groups, their seams meeting on the shared loops)")
+    _parallel_options(s)
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     m = sub.add_parser("mesh", help="seam a model and mesh it with gmsh (structured quads)")
-    m.add_argument("input", help="input model (.step, .stp, .brep)")
-    m.add_argument("-o", "--output", required=True, help="output mesh (.msh, .vtk, .inp, ...)")
+    m.add_argument("inputs", nargs="+", metavar="input",
+                   help="input model(s) (.step, .stp, .brep)")
+    m.add_argument("-o", "--output", required=True,
+                   help="output mesh (.msh, .vtk, .inp, ...), or a folder for a batch")
+    m.add_argument("--format", default=".msh",
+                   help="mesh format (extension) of a batch's outputs (default .msh)")
     m.add_argument("--size", type=_options.cli_number("size"), default=None,
                    help="element size in model units (default 1/40 of the model size)")
     m.add_argument("--min-around", type=float, default=8, metavar="N",
@@ -74,8 +90,64 @@ def _parser() -> argparse.ArgumentParser:
                         "size gives fewer, and the report says so")
     m.add_argument("--report", help="write the JSON mesh report here")
     m.add_argument("--png", help="write a picture of the mesh here")
+    _parallel_options(m)
     m.add_argument("-q", "--quiet", action="store_true", help="no summary")
     return p
+
+
+def _parallel_options(p: argparse.ArgumentParser) -> None:
+    from ._options import default_jobs
+
+    p.add_argument("--jobs", type=_options.cli_number("jobs", _options.count), default=None,
+                   metavar="N", help=f"processes (default: the cores, {default_jobs()} here)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run the batch on this Dask scheduler (tcp://host:8786); needs "
+                        "pipeseam[cluster] and paths every worker can see")
+
+
+def _is_batch(args) -> bool:
+    out = args.output
+    return (len(args.inputs) > 1 or args.scheduler is not None or out.endswith(("/", "\\"))
+            or Path(out).is_dir())
+
+
+def _batch_command(args) -> int:
+    """``pipeseam seam|mesh INPUT... -o OUTDIR/``: see :mod:`pipeseam.batch`."""
+    from ._options import default_jobs
+    from .batch import run_batch
+    from .errors import MissingDependencyError, PipeseamError
+
+    for flag in ("report", "png"):
+        if getattr(args, flag, None):
+            print(f"pipeseam: error: --{flag} names one file: a batch writes a report per "
+                  "input into the output folder", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if args.command == "seam":
+        options = {"mode": args.mode, "method": args.method, "tolerance": args.tolerance,
+                   "linear_deflection": args.linear_deflection,
+                   "angular_deflection": args.angular_deflection,
+                   "groups": not args.no_groups}
+    else:
+        options = {"size": args.size, "min_around": args.min_around}
+
+    def line(row: dict) -> None:
+        if not args.quiet or not row["ok"]:  # a failed file is named also with --quiet
+            what = "ok" if row["ok"] else f"FAILED: {row['error'] or 'see its report'}"
+            print(f"pipeseam: {row['input']}: {what} ({row['seconds']:.1f} s)", file=sys.stderr)
+
+    try:
+        summary = run_batch(args.command, args.inputs, args.output, options=options,
+                            jobs=args.jobs or default_jobs(), scheduler=args.scheduler,
+                            mesh_format=getattr(args, "format", ".msh"), on_row=line)
+    except (MissingDependencyError, PipeseamError, OSError) as exc:
+        print(f"pipeseam: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    n, bad = len(summary["files"]), len(summary["failed"])
+    if not args.quiet or bad:
+        print(f"pipeseam: {n - bad} of {n} files done in {summary['seconds']:.1f} s "
+              f"({summary['where']}); summary in {Path(args.output) / 'summary.json'}",
+              file=sys.stderr)
+    return EXIT_SOME_FAILED if bad else EXIT_OK
 
 
 class _RichProgress:
@@ -214,6 +286,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pipeseam`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
+        if _is_batch(args):
+            return _batch_command(args)
+        args.input = args.inputs[0]
         if args.command == "mesh":
             return _mesh_command(args)
         return _seam_command(args)
@@ -224,6 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _seam_command(args) -> int:
     """``pipeseam seam``: see :func:`seam_file`."""
+    from ._options import default_jobs
     from .errors import MissingDependencyError, PipeseamError
 
     try:
@@ -246,7 +322,8 @@ def _seam_command(args) -> int:
                               method=args.method, tolerance=args.tolerance,
                               linear_deflection=args.linear_deflection,
                               angular_deflection=args.angular_deflection,
-                              progress=bar, groups=not args.no_groups)
+                              progress=bar, groups=not args.no_groups,
+                              jobs=args.jobs or default_jobs())
     except (BRepError, PipeseamError, OSError) as exc:
         msg = " ".join(str(exc).split()) or type(exc).__name__
         print(f"pipeseam: error: {msg}", file=sys.stderr)

@@ -339,14 +339,20 @@ def test_cli_output_equal_to_input_refused(case, files, tmp_path, capfd):
     (["seam", "{pipe}", "-o", "{tmp}/nowhere/o.step"], "does not exist"),
     (["seam", "{pipe}", "-o", "{tmp}/o.step", "--report", "{tmp}/nowhere/r.json"],
      "does not exist"),
-    (["seam", "{pipe}", "-o", "{tmp}"], "unknown file type"),
-    (["seam", "{pipe}", "-o", "{tmp}/folder.step"], "is a folder"),
+    # an output that is a folder makes a batch (pipeseam.batch): into the input's own
+    # folder it would overwrite the input
+    (["seam", "{pipe}", "-o", "{pipe_dir}"], "would overwrite the input"),
+    (["seam", "{pipe}", "-o", "{pipe_dir}/"], "would overwrite the input"),
+    (["seam", "{pipe}", "-o", "{tmp}/o.step/", "--report", "{tmp}/r.json"],
+     "--report names one file"),
     (["mesh", "{pipe}", "-o", "{tmp}/o.msh", "--png", "{tmp}/nowhere/p.png"], "does not exist"),
-], ids=["seam-output-folder-missing", "seam-report-folder-missing", "seam-output-is-folder",
-        "seam-output-folder-named-step", "mesh-png-folder-missing"])
+], ids=["seam-output-folder-missing", "seam-report-folder-missing", "seam-batch-into-input-folder",
+        "seam-batch-into-input-folder-slash", "seam-batch-with-one-report",
+        "mesh-png-folder-missing"])
 def test_cli_output_folder_problems(args, words, files, tmp_path, capfd):
     (tmp_path / "folder.step").mkdir()
-    args = [a.format(pipe=files["pipe"], tmp=tmp_path) for a in args]
+    args = [a.format(pipe=files["pipe"], tmp=tmp_path, pipe_dir=files["pipe"].parent)
+            for a in args]
     line = _one_line_error(_cli(capfd, *args, "-q"))
     assert words in line, line
     assert not (tmp_path / "o.step").exists() and not (tmp_path / "o.msh").exists()

@@ -336,25 +336,29 @@ class MeshTopology:
         return self.edge_faces[:, 1] < 0
 
     @cached_property
-    def adjacency(self) -> sp.csr_matrix:
+    def _adjacency_index(self) -> tuple[sp.csr_matrix, np.ndarray]:
+        """The adjacency matrix and the edge of each of its stored entries (one CSR build)."""
         n = self.n_vertices
         e = self.edges
         i = np.concatenate([e[:, 0], e[:, 1]])
         j = np.concatenate([e[:, 1], e[:, 0]])
-        A = sp.coo_matrix((np.ones(2 * len(e)), (i, j)), shape=(n, n)).tocsr()
+        # edge number + 1 as the entries (exact in float64; never 0, so never dropped)
+        ids = np.arange(1, len(e) + 1, dtype=np.float64)
+        A = sp.coo_matrix((np.concatenate([ids, ids]), (i, j)), shape=(n, n)).tocsr()
         A.sort_indices()
-        return A
+        eid = A.data.astype(np.int64) - 1
+        A.data = np.ones(len(eid))
+        return A, eid
+
+    @cached_property
+    def adjacency(self) -> sp.csr_matrix:
+        return self._adjacency_index[0]
 
     @cached_property
     def adjacency_edges(self) -> np.ndarray:
         """(nnz,) int64: the edge (index into ``edges``) of each stored entry of ``adjacency``,
         so that matrices on the same pattern are filled without a sort."""
-        A = self.adjacency
-        n = self.n_vertices
-        r = np.repeat(np.arange(n), np.diff(A.indptr))
-        c = A.indices.astype(np.int64)
-        key = np.minimum(r, c) * n + np.maximum(r, c)
-        return np.searchsorted(self.edges[:, 0] * n + self.edges[:, 1], key)
+        return self._adjacency_index[1]
 
     @cached_property
     def adjacency_forward(self) -> np.ndarray:

@@ -338,8 +338,9 @@ def remap_of(sub_old: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 def _solve_spd(A: sp.csc_matrix, b: np.ndarray) -> np.ndarray:
-    """Solve a sparse symmetric positive definite system (SuperLU in symmetric mode)."""
-    lu = splu(A, permc_spec="COLAMD")
+    """Solve a sparse symmetric positive definite system (SuperLU in symmetric mode: a
+    minimum-degree ordering of A + A^T and diagonal pivots, less fill than COLAMD)."""
+    lu = splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
     return lu.solve(b)
 
 

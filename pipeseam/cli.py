@@ -64,10 +64,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=("continuous", "edge", "edge-paper", "dijkstra"),
                    default="continuous", help="seam method (default: continuous)")
     s.add_argument("--tolerance", type=_options.cli_number("tolerance"), default=None,
-                   help="write-back tolerance in model units (default 1e-3 of the model size)")
+                   help="write-back tolerance in model units (default 1e-3 of the largest solid's size)")
     s.add_argument("--linear-deflection", type=_options.cli_number("linear deflection"),
                    default=None,
-                   help="tessellation chordal tolerance (default 1e-3 of the model size)")
+                   help="tessellation chordal tolerance (default 1e-3 of the largest solid's size)")
     s.add_argument("--angular-deflection",
                    type=_options.cli_number("angular deflection", _options.angle), default=None,
                    help="tessellation angular tolerance in radians (default ~48 nodes/circle)")

@@ -285,3 +285,31 @@ def test_input_returned_when_nothing_is_written_maps_every_face_to_itself(monkey
     assert new.IsSame(vx.shape) and len(faces_of(new)) == n
     assert any(len(f.get("region_faces", [])) > 1 for f in report["faces"])  # merged halves
     assert [f["output_faces"] for f in report["faces"]] == [[i] for i in range(n)]
+
+
+def test_parts_far_apart_keep_tolerances_of_their_own_size():
+    """Two U-pipes (radius 2, about 50 long) 4000 apart: a model-size tolerance (about 4)
+    would exceed the pipe radius; the default is 1e-3 of the largest part."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Trsf, gp_Vec
+    from OCP.TopoDS import TopoDS_Compound
+
+    from cad_fixtures import pipes
+    from pipeseam.occ import default_tolerance
+    from pipeseam.occ.tessellate import model_size, part_size
+
+    base = pipes.pipe_rack(1).shape
+    comp = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(comp)
+    for k in range(2):
+        t = gp_Trsf()
+        t.SetTranslation(gp_Vec(4000.0 * k, 0.0, 0.0))
+        builder.Add(comp, BRepBuilderAPI_Transform(base, t, True).Shape())
+    assert model_size(comp) > 4000 and part_size(comp) == pytest.approx(model_size(base))
+    assert default_tolerance(comp) == pytest.approx(1e-3 * model_size(base))
+    new, report = add_seams_to_shape(comp)
+    pipes_ = [f for f in report["faces"] if f["role"] == "pipe"]
+    assert len(pipes_) == 10 and all(f["seams"] for f in pipes_)
+    assert report["valid"] and is_valid(new) and same_area(comp, new)

@@ -487,7 +487,7 @@ def add_seams_to_shape(
     method : {"continuous", "edge", "edge-paper", "dijkstra"}
         The seam method of :func:`pipeseam.solve_seam`.
     linear_deflection, angular_deflection : float, optional
-        BRepMesh tolerances; defaults: 1e-3 of the model size, and
+        BRepMesh tolerances; defaults: 1e-3 of the largest solid's size, and
         :data:`pipeseam.occ.refine.DEFAULT_ANGULAR_DEFLECTION` (about 48 nodes
         on a circular loop).
     faces : iterable of int, optional
@@ -495,7 +495,7 @@ def add_seams_to_shape(
     progress : callable, optional
         ``progress(stage, done, total)``, see :data:`Progress`.
     tolerance : float, optional
-        Write-back tolerance (seam ends to loops); default 1e-3 of the model size.
+        Write-back tolerance (seam ends to loops); default 1e-3 of the largest solid's size.
     groups : bool
         Seam connected faces as groups (paper 8, default): the pipe faces and the
         near-planar annuli between them are split into manifold groups, each seamed from

@@ -176,6 +176,28 @@ def model_size(shape: TopoDS_Shape) -> float:
     return float(np.linalg.norm([xmax - xmin, ymax - ymin, zmax - zmin]))
 
 
+def part_size(shape: TopoDS_Shape) -> float:
+    """The largest bounding-box diagonal among the shape's solids (its shells when it has
+    no solids, the whole shape when it has neither).
+
+    The scale of the default tolerances: in a plant model whose parts lie far apart,
+    the model's own diagonal can exceed a pipe's radius many times; a part's does not.
+    For one solid it is :func:`model_size`.
+    """
+    from OCP.TopAbs import TopAbs_SHELL, TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+
+    for kind in (TopAbs_SOLID, TopAbs_SHELL):
+        sizes = []
+        exp = TopExp_Explorer(shape, kind)
+        while exp.More():
+            sizes.append(model_size(exp.Current()))
+            exp.Next()
+        if sizes:
+            return max(sizes)
+    return model_size(shape)
+
+
 class _GlobalIds:
     """Model-wide node ids from keys (vertex, edge position, face interior)."""
 
@@ -445,8 +467,8 @@ def tessellate(
         The model (converted with :func:`pipeseam.occ.io.to_topods`).
     linear_deflection : float, optional
         Chordal tolerance of ``BRepMesh_IncrementalMesh`` in model units.
-        Default: ``DEFAULT_RELATIVE_DEFLECTION`` (1e-3) times the model's
-        bounding-box diagonal.
+        Default: ``DEFAULT_RELATIVE_DEFLECTION`` (1e-3) times the largest solid's
+        bounding-box diagonal (:func:`part_size`).
     angular_deflection : float
         Angular tolerance in radians (0.3 gives about 21 segments per circle).
 
@@ -466,7 +488,7 @@ def tessellate(
     faces = faces_of(shape)
     if not faces:
         raise BRepError("the shape has no faces")
-    size = model_size(shape)
+    size = part_size(shape)
     if linear_deflection is None:
         linear_deflection = DEFAULT_RELATIVE_DEFLECTION * (size if size > 0 else 1.0)
     if not (linear_deflection > 0 and angular_deflection > 0):

@@ -32,10 +32,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Builder
 from OCP.BRepAdaptor import BRepAdaptor_Curve
-from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.gp import gp_Pnt
@@ -153,12 +151,13 @@ def _area_change(areas: dict, memo: dict, idx: int, face: TopoDS_Shape,
 
 
 def default_tolerance(shape: TopoDS_Shape) -> float:
-    """Default seam tolerance: 1e-3 of the bounding-box diagonal."""
-    box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box, False)  # geometry only: the same with or without a mesh
-    if box.IsVoid():
-        return 1e-3
-    return 1e-3 * float(np.sqrt(box.SquareExtent()))
+    """Default seam tolerance: 1e-3 of the largest solid's bounding-box diagonal
+    (:func:`pipeseam.occ.tessellate.part_size`: parts spread over a plant model keep a
+    tolerance of their own size)."""
+    from .tessellate import part_size
+
+    size = part_size(shape)
+    return 1e-3 * size if size > 0 else 1e-3
 
 
 def _plan_faces(shape, faces, seams, mode, tol, excluded, notes):

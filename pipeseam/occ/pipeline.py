@@ -17,6 +17,7 @@ import numpy as np
 from .._blas import one_blas_thread
 from ..errors import MeshError, SeamError, require
 from ._area import AreaCheck
+from ._pool import pool
 from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
@@ -231,8 +232,22 @@ def _solve_face(
     return polys, seam.method, ev, first
 
 
+def _retry_task(ctx, i: int):
+    """Face ``i`` solved again from another start (None when it cannot be)."""
+    from .grouping import ID_STRIDE
+
+    fms, roles, method, next_id, refined = ctx
+    try:
+        polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id + i * ID_STRIDE,
+                                         None, 0.625, refined=refined)
+    except (MeshError, SeamError, RefineError, ValueError):
+        return None
+    ev.pop("_t_refine", None)
+    return polys, used, ev
+
+
 def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance,
-                  input_valid, blamed, areas, memo, refined):
+                  input_valid, blamed, areas, memo, refined, jobs=1):
     """Faces whose write-back failed, or whose area changed (``blamed``): solve them again
     from another start (3/8 of a turn further round the loop, not chained to a
     neighbour) and write all again; keep the new result if it is valid and more faces
@@ -248,15 +263,16 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
         return wr, blamed
     retry = dict(seams)
     redone = {}
-    for i, why in failed.items():
-        try:
-            polys, used, ev, _ = _solve_face(fms[i], roles[i], method, next_id, None, 0.625,
-                                             refined=refined)
-        except (MeshError, SeamError, RefineError, ValueError):
-            continue
-        ev.pop("_t_refine", None)
-        ev["retry"] = f"solved again from another start after: {why}"
-        retry[i], redone[i] = polys, (used, ev)
+    ctx = (fms, roles, method, next_id, refined)
+    with pool(jobs, ctx, len(failed)) as workers:  # the faces side by side
+        futs = {i: workers.submit(_retry_task, i) for i in failed}
+        for i, why in failed.items():
+            got = futs[i].result()
+            if got is None:
+                continue
+            polys, used, ev = got
+            ev["retry"] = f"solved again from another start after: {why}"
+            retry[i], redone[i] = polys, (used, ev)
     def no_better(why: str = "no better"):
         for i, (_, ev) in redone.items():
             entries[i]["evidence"].setdefault("mesh", {})["retry"] = \
@@ -402,7 +418,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
         # again from another start, all written at once; then what still fails is dropped
         wr, blamed = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id,
                                    mode, tolerance, input_valid, blamed, areas, memo,
-                                   refined)
+                                   refined, jobs)
         seams.update(written)
         area_notes: dict[int, str] = {}
         for _ in range(2):  # faces whose area changed are kept unchanged, the rest written

@@ -10,7 +10,8 @@ spanning a full period in one direction with two loops:
 spent per stage: reading the STEP file, recognition (merging faces on one surface),
 tessellation (with the pipe faces' refinement), solving, write-back, and the
 re-read check of the written file (:func:`pipeseam.occ.roundtrip.write_checked`).
-The fastest of ``--repeat`` runs is shown. ``cpu s`` is the process's CPU time over the
+The fastest of ``--repeat`` runs is shown; ``--jobs`` (default: the cores, as the
+command line) solves the groups side by side. ``cpu s`` is the process's CPU time over the
 same stages (all threads): on a busy machine it tells what the wall-clock total does not.
 """
 
@@ -25,6 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from pipeseam._options import default_jobs  # noqa: E402
 from pipeseam.occ import faces_of, read_shape  # noqa: E402
 from pipeseam.occ.pipeline import run_pipeline  # noqa: E402
 from pipeseam.occ.regions import pipe_surfaces  # noqa: E402
@@ -34,12 +36,12 @@ DATA = ROOT / "tests" / "data" / "real"
 STAGES = ("read", "recognition", "tessellation", "solving", "writeback", "reread")
 
 
-def bench(path: Path, mode: str, tmp: Path) -> dict:
+def bench(path: Path, mode: str, tmp: Path, jobs: int = 1) -> dict:
     c0 = time.process_time()
     t0 = time.perf_counter()
     shape = read_shape(path)
     t_read = time.perf_counter() - t0
-    res = run_pipeline(shape, mode=mode)
+    res = run_pipeline(shape, mode=mode, jobs=jobs)
     t1 = time.perf_counter()
     rt = write_checked(res.shape, tmp / f"{path.stem}_out.step")
     t_check = time.perf_counter() - t1
@@ -61,12 +63,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("models", nargs="*", help="model names (default: all in tests/data/real)")
     ap.add_argument("--mode", choices=("split", "seam"), default="split")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=default_jobs(),
+                    help="processes for the groups (default: the cores, as the command line)")
     args = ap.parse_args(argv)
     names = args.models or sorted(p.stem for p in DATA.glob("*.step"))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
-            runs = [bench(DATA / f"{name}.step", args.mode, Path(tmp)) for _ in range(args.repeat)]
+            runs = [bench(DATA / f"{name}.step", args.mode, Path(tmp), args.jobs)
+                    for _ in range(args.repeat)]
             rows.append((name, min(runs, key=lambda r: r["total"])))
     head = (["model", "faces", "pipe surfaces", "seamed"] + [f"{s} s" for s in STAGES]
             + ["total s", "cpu s", "valid", "file re-reads"])
@@ -76,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
              for name, r in rows]
     n = sum(r["surfaces"] for _, r in rows)
     s = sum(r["seamed"] for _, r in rows)
-    print(f"mode: {args.mode}")
+    print(f"mode: {args.mode}, jobs: {args.jobs}")
     print("| " + " | ".join(head) + " |")
     print("|" + "|".join("---" for _ in head) + "|")
     for row in table:

@@ -344,7 +344,8 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     ``jobs``: processes for the groups and the faces on their own (:mod:`._pool`).  A
     group waits only for the groups before it that left seam points on its loops; each
     face numbers its new nodes by its index (:data:`ID_STRIDE`); so the result is the
-    same for every ``jobs``.
+    same for every ``jobs``.  With ``jobs > 1`` the refinement and solving times returned
+    are the wall-clock time of the solves, split in the proportion of their summed times.
     """
     gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
     by_id = {g.index: g for g in gfs}
@@ -361,6 +362,7 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     outcomes: dict[tuple[str, int], _Outcome] = {}
     done = 0
     report_progress("solve", 0, len(todo))
+    t_wall = time.perf_counter()
     with pool(jobs, ctx, len(active) + len(solo)) as workers:
         running: dict = {}
 
@@ -389,6 +391,7 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
             done += outcomes[key].pipes
             report_progress("solve", done, len(todo))
             submit_ready()
+    t_wall = time.perf_counter() - t_wall
     seams: dict[int, list[np.ndarray]] = {}
     report: list[dict] = []
     t_refine = t_solve = 0.0
@@ -412,6 +415,9 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
         else:
             entries[key[1]]["group"] = None
     report_progress("solve", len(todo), len(todo))
+    if jobs > 1 and t_refine + t_solve > 0:  # side by side: the wall-clock time, split
+        k = t_wall / (t_refine + t_solve)  # in the proportion of the summed times
+        t_refine, t_solve = k * t_refine, k * t_solve
     return seams, report, t_refine, t_solve, next_id + ID_STRIDE * len(fms)
 
 

@@ -50,6 +50,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._options import _file_mode
 from ..errors import require
 from .errors import BRepError
 from .io import _kind, read_shape, to_topods, write_shape
@@ -183,14 +184,6 @@ def _attempt(ref: _Reference, shape: TopoDS_Shape, path: Path, healed: list[str]
             out.tmp.unlink()
         raise
     return out
-
-
-def _file_mode(path: Path) -> int:
-    if path.exists():
-        return path.stat().st_mode & 0o7777
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
 
 
 def _note(res: RoundTrip) -> str:

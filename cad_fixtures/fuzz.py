@@ -55,6 +55,7 @@ __all__ = [
     "TARGETS",
     "FuzzError",
     "FuzzOutcome",
+    "area_error",
     "check_model",
     "fuzz_model",
     "plan",
@@ -681,8 +682,9 @@ class FuzzOutcome:
     roundtrip_ok : bool
         ``write_checked(...).ok`` on a STEP file and the re-read file is valid.
     area_error : float
-        ``|A_out - A_in| / A_in`` (:func:`pipeseam.occ.pipeline._same_area`: accurate
-        integration where ``BRepGProp`` alone cannot tell 1e-6); NaN when not measured.
+        ``|A_out - A_in| / A_in`` (:func:`area_error`: accurate integration where
+        ``BRepGProp`` sees a change); NaN when not measured.  A failure when above
+        1e-6 or when :func:`pipeseam.occ.pipeline._same_area` says the area changed.
     spread_deg : float
         Worst theta spread of a seam (degrees, ``tests._brep_checks.angle_spread_deg``
         on the face of the model before the foreign-style variant); 0 without seams.
@@ -741,6 +743,22 @@ def seam_spreads(fx: Fixture, report: dict) -> dict[int, float]:
     return out
 
 
+def area_error(a, b) -> tuple[float, float, float]:
+    """Relative area change from ``a`` to ``b`` and the two areas.
+
+    ``BRepGProp`` first; when it sees a change above 1e-9 relative, both areas are
+    measured again accurately (:func:`pipeseam.occ._area.shape_area`): ``BRepGProp``
+    alone drifts by up to ~1e-6 on B-spline sweeps even where nothing changed.
+    """
+    from pipeseam.occ._area import shape_area
+    from pipeseam.occ.pipeline import _area
+
+    a0, a1 = _area(a), _area(b)
+    if abs(a1 - a0) > 1e-9 * abs(a0):
+        a0, a1 = float(shape_area(a)), float(shape_area(b))
+    return abs(a1 - a0) / max(abs(a0), 1e-300), a0, a1
+
+
 def check_model(fx: Fixture, mode: str = "split", workdir: str | Path | None = None,
                 out: FuzzOutcome | None = None) -> FuzzOutcome:
     """Seam ``fx`` with :func:`pipeseam.occ.pipeline.run_pipeline` and measure the result.
@@ -795,8 +813,8 @@ def check_model(fx: Fixture, mode: str = "split", workdir: str | Path | None = N
     if not o.valid:
         fail(("output invalid", "BRepCheck_Analyzer fails on the seamed shape"))
     ok, a0, a1 = _same_area(fx.shape, res.shape, TARGETS["area"])
-    o.area_error = abs(a1 - a0) / max(abs(a0), 1e-300)
-    if not ok:
+    o.area_error, a0, a1 = area_error(fx.shape, res.shape)
+    if not ok or o.area_error > TARGETS["area"]:
         fail(("area changed", f"relative {o.area_error:.2e} ({a0:.9g} -> {a1:.9g})"))
     try:
         with tempfile.TemporaryDirectory(dir=workdir) as tmp:

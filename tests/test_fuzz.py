@@ -24,16 +24,29 @@ SEEDS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 2
          23, 24, 25, 26, 27, 28, 29, 31, 32, 33, 34, 35, 36, 38, 39, 44, 45, 50, 57, 60, 67,
          69, 71, 94, 105, 107, 117)
 
-#: Known shortfalls of pipeseam on these models, run and reported as strict xfails (not
-#: hidden): seed -> the failure measured.
-KNOWN: dict[int, str] = {}
+#: Known shortfalls of pipeseam, run and reported as strict xfails (not hidden): seed ->
+#: the failure measured.  None of the 50 seeds above fails; these are models of the
+#: 1,000-model run (``benchmarks/fuzz.py``) on which pipeseam fails, kept here so that a
+#: fix shows (an xpass fails).
+KNOWN: dict[int, str] = {
+    123: "law-swept tube of varying radius, native seam rotated: write-back fails in both "
+         "modes (split: 'the new wire does not close in the parameter plane'; seam: 'the "
+         "seamed face is not valid'), the face is kept unseamed",
+    311: "elliptic sweep, native seam rotated: split write-back refused, 'its area changed "
+         "by 0.000107 (4.5e-07 of the model's)', the face is kept unseamed",
+    671: "hollow tube with 3 radial holes: the STEP file re-reads with face 11's area "
+         "changed by -1.18e-06 beyond its tolerance (3 heals tried; write_checked.ok False)",
+}
+
+#: The seeds of :data:`KNOWN`, run after the 50.
+FOUND = tuple(KNOWN)
 
 
 def _cases():
     return [pytest.param(s, id=f"seed{s}-{fuzz.plan(s)[0]}",
                          marks=[pytest.mark.xfail(reason=KNOWN[s], strict=True)]
                          if s in KNOWN else [])
-            for s in SEEDS]
+            for s in SEEDS + FOUND]
 
 
 def test_seeds_cover_every_kind_and_variant():

@@ -43,7 +43,7 @@ def bench(path: Path, mode: str, tmp: Path, jobs: int = 1) -> dict:
     t_read = time.perf_counter() - t0
     res = run_pipeline(shape, mode=mode, jobs=jobs)
     t1 = time.perf_counter()
-    rt = write_checked(res.shape, tmp / f"{path.stem}_out.step")
+    rt = write_checked(res.shape, tmp / f"{path.stem}_out.step", valid=res.report["valid"])
     t_check = time.perf_counter() - t1
     cpu = time.process_time() - c0
     faces = res.report["faces"]

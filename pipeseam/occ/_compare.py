@@ -105,11 +105,11 @@ def _failed_checks(shape: TopoDS_Shape, analyzer: BRepCheck_Analyzer) -> dict[in
 class _Reference:
     """The shape in memory, measured once for all attempts."""
 
-    def __init__(self, shape: TopoDS_Shape):
+    def __init__(self, shape: TopoDS_Shape, valid: bool | None = None):
         self.shape = shape
         self.faces = faces_of(shape)
         self.screen = [_screen(f) for f in self.faces]
-        self.valid = bool(BRepCheck_Analyzer(shape).IsValid())
+        self.valid = bool(BRepCheck_Analyzer(shape).IsValid()) if valid is None else valid
         self._measured: dict[tuple[int, str], float] = {}
         self._centres: dict[int, tuple[float, float, float]] = {}
         self._band: dict[int, float] = {}

@@ -233,7 +233,7 @@ def _result(path: Path, ref: _Reference, best: _Outcome, attempts: list[_Outcome
 
 
 def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
-                  heal: bool = True) -> RoundTrip:
+                  heal: bool = True, valid: bool | None = None) -> RoundTrip:
     """Write ``shape`` to ``path``, re-read the file and compare; heal when they differ.
 
     Parameters
@@ -248,6 +248,9 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
     heal : bool
         Try the heals of the module docstring when the plain write does not re-read
         as ``reference``; the best file is kept.
+    valid : bool, optional
+        Whether ``reference`` passes ``BRepCheck_Analyzer``, when the caller knows it
+        already (the pipeline's report says so); checked here otherwise.
 
     Returns
     -------
@@ -268,7 +271,7 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise BRepError(f"{path}: the directory {parent} does not exist")
-    ref = _Reference(to_topods(reference) if reference is not None else shape)
+    ref = _Reference(to_topods(reference) if reference is not None else shape, valid)
     attempts: list[_Outcome] = []
     try:
         try:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import signal
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
@@ -31,6 +32,12 @@ def _can_fork() -> bool:
 
 def _call(fn: Callable, args: tuple) -> Any:
     return fn(_CONTEXT, *args)
+
+
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (an interrupt pending in the
+    parent when it forks must not kill a worker half-way)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class _Inline:
@@ -70,9 +77,16 @@ def pool(jobs: int, context: Any, tasks: int) -> Iterator[_Inline | _Forked]:
         yield _Inline(context)
         return
     _CONTEXT = context
-    executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
+                                   initializer=_ignore_interrupts)
     try:
         yield _Forked(executor)
-    finally:
+    except BaseException:  # an error or Ctrl-C: stop the workers now, not after their tasks
+        for proc in list(getattr(executor, "_processes", {}).values()):
+            proc.terminate()
         executor.shutdown(wait=True, cancel_futures=True)
+        raise
+    else:
+        executor.shutdown(wait=True)
+    finally:
         _CONTEXT = None

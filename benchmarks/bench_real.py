@@ -11,13 +11,14 @@ spent per stage: reading the STEP file, recognition (merging faces on one surfac
 tessellation (with the pipe faces' refinement), solving, write-back, and the
 re-read check of the written file (:func:`pipeseam.occ.roundtrip.write_checked`).
 The fastest of ``--repeat`` runs is shown; ``--jobs`` (default: the cores, as the
-command line) solves the groups side by side. ``cpu s`` is the process's CPU time over the
-same stages (all threads): on a busy machine it tells what the wall-clock total does not.
+command line) solves the groups side by side. ``cpu s`` is the CPU time over the same stages
+(all threads, and the ``--jobs`` worker processes): on a busy machine it tells what the wall-clock total does not.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -36,8 +37,14 @@ DATA = ROOT / "tests" / "data" / "real"
 STAGES = ("read", "recognition", "tessellation", "solving", "writeback", "reread")
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children (the --jobs workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def bench(path: Path, mode: str, tmp: Path, jobs: int = 1) -> dict:
-    c0 = time.process_time()
+    c0 = _cpu()
     t0 = time.perf_counter()
     shape = read_shape(path)
     t_read = time.perf_counter() - t0
@@ -45,7 +52,7 @@ def bench(path: Path, mode: str, tmp: Path, jobs: int = 1) -> dict:
     t1 = time.perf_counter()
     rt = write_checked(res.shape, tmp / f"{path.stem}_out.step", valid=res.report["valid"])
     t_check = time.perf_counter() - t1
-    cpu = time.process_time() - c0
+    cpu = _cpu() - c0
     faces = res.report["faces"]
     surfaces = pipe_surfaces(shape)
     unseamed = [m for m in surfaces if not any(faces[i]["seams"] for i in m)]

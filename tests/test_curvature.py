@@ -47,3 +47,21 @@ def test_sphere_is_umbilical(pipe_cache):
     assert np.median(c.anisotropy) < 0.1
     cyl = pipe_cache("cylinder", 48, "jitter")
     assert np.median(principal_curvature(cyl.vertices, cyl.faces).anisotropy) > 0.9
+
+
+def test_high_valence_vertices_on_a_sphere():
+    """Vertices with more than 12 neighbours (a UV sphere's poles have 32) take the fit's
+    other path; on a sphere of radius 2 both principal curvatures are 1/2 there too."""
+    trimesh = pytest.importorskip("trimesh")
+    m = trimesh.creation.uv_sphere(radius=2.0, count=[32, 32])
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    deg = np.bincount(np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), 1), axis=0)
+                      .ravel(), minlength=len(V))
+    poles = np.flatnonzero(deg > 12)
+    assert len(poles) == 2
+    c = principal_curvature(V, F)
+    assert np.allclose(c.k1[poles], 0.5, rtol=0.02) and np.allclose(c.k2[poles], 0.5, rtol=0.02)
+    n = V[poles] / np.linalg.norm(V[poles], axis=1, keepdims=True)
+    assert np.allclose(np.abs((c.normals[poles] * n).sum(1)), 1.0, atol=1e-6)
+    others = np.setdiff1d(np.arange(len(V)), poles)
+    assert np.allclose(c.k1[others], 0.5, rtol=0.05)

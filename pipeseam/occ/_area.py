@@ -197,14 +197,18 @@ class AreaCheck:
         self._accurate: dict[int, float] = {}
         self._new: dict = {}  # measures of new faces, by fingerprint (see remembered)
 
+    def fast(self, index: int, new_faces: list) -> tuple[float, float]:
+        """BRepGProp's areas of input face ``index`` and of ``new_faces`` (both kept)."""
+        if index not in self._fast:
+            self._fast[index] = _gprop_area(self.faces[index])
+        return self._fast[index], sum(remembered(self._new, _gprop_area, f) for f in new_faces)
+
     def face_change(self, index: int, new_faces: list) -> float:
         """``|change|`` of input face ``index``'s area when replaced by ``new_faces``:
         BRepGProp first, the accurate area where that exceeds a tenth of the budget; 0.0
         when within it (for the write-back, so a face is dropped in the same pass)."""
-        if index not in self._fast:
-            self._fast[index] = _gprop_area(self.faces[index])
-        d = abs(sum(remembered(self._new, _gprop_area, f) for f in new_faces)
-                - self._fast[index])
+        a0, a1 = self.fast(index, new_faces)
+        d = abs(a1 - a0)
         if d <= 0.1 * self.budget:
             return 0.0
         if index not in self._accurate:

@@ -232,6 +232,20 @@ def _solve_face(
     return polys, seam.method, ev, first
 
 
+def _classify_task(ctx, lo: int, hi: int) -> list:
+    fms, size = ctx
+    return classify_faces(fms[lo:hi], size)
+
+
+def _classify(fms: list, size: float, jobs: int) -> list:
+    """:func:`classify_faces`, in ``jobs`` slices side by side (the same roles)."""
+    n = len(fms)
+    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] if n >= 64 else [(0, n)]
+    with pool(jobs, (fms, size), len(chunks)) as workers:
+        futs = [workers.submit(_classify_task, lo, hi) for lo, hi in chunks]
+        return [r for f in futs for r in f.result()]
+
+
 def _retry_task(ctx, i: int):
     """Face ``i`` solved again from another start (None when it cannot be)."""
     from .grouping import ID_STRIDE
@@ -364,7 +378,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     report_progress("tessellate", 0, 1)
     ang = DEFAULT_ANGULAR_DEFLECTION if angular_deflection is None else angular_deflection
     fms = tessellate(shape, linear_deflection, ang)
-    roles = classify_faces(fms, model_size(shape))
+    roles = _classify(fms, model_size(shape), jobs)
     report_progress("tessellate", 1, 1)
     t_tess = time.perf_counter() - t0
 

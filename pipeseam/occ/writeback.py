@@ -132,16 +132,20 @@ def _area(face: TopoDS_Shape) -> float:
 
 
 def _area_change(areas: dict, memo: dict, idx: int, face: TopoDS_Shape,
-                 new: list) -> tuple[float, float]:
+                 new: list, area_check=None) -> tuple[float, float]:
     """Input face ``idx``'s area and its replacement's, for the 1e-4 guard: adaptive
     BRepGProp first; where that sees a change beyond the guard, the accurate
     ``_area.face_area`` (BRepGProp's adaptive estimate can be off by more than 1e-4 on
     B-spline faces).  Input areas are kept over all attempts (``areas``), the new
-    faces' by their fingerprint (``memo``)."""
-    if idx not in areas:
-        areas[idx] = _area(face)
-    a0 = areas[idx]
-    a1 = sum(remembered(memo.setdefault("area", {}), _area, f) for f in new)
+    faces' by their fingerprint (``memo``); with ``area_check`` (which measures them
+    anyway, to 1e-9) its measures."""
+    if area_check is not None:
+        a0, a1 = area_check.fast(idx, new)
+    else:
+        if idx not in areas:
+            areas[idx] = _area(face)
+        a0 = areas[idx]
+        a1 = sum(remembered(memo.setdefault("area", {}), _area, f) for f in new)
     if abs(a1 - a0) <= 1e-4 * max(abs(a0), 1e-30):
         return a0, a1
     key = ("accurate", idx)
@@ -270,7 +274,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = build_face(plan, reg, pieces)
             if not all(valid_after_repair(f, 0.1 * tol) for f in new):
                 raise WriteBackError("the seamed face is not valid")
-            a0, a1 = _area_change(areas, memo, plan.index, plan.info.face, new)
+            a0, a1 = _area_change(areas, memo, plan.index, plan.info.face, new, area_check)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):  # a guard; see _area.py
                 raise WriteBackError(f"area changed from {a0:.9g} to {a1:.9g}")
             _area_failure(area_check, plan.index, new)
@@ -291,7 +295,7 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             new = rebuild_face_edges(face, edges, pieces, alias)
             if not valid_after_repair(new, 0.1 * tol):
                 raise WriteBackError(f"neighbouring face {g} became invalid")
-            a0, a1 = _area_change(areas, memo, g, face, [new])
+            a0, a1 = _area_change(areas, memo, g, face, [new], area_check)
             if abs(a1 - a0) > 1e-4 * max(abs(a0), 1e-30):
                 raise WriteBackError(f"neighbouring face {g} changed its area")
             _area_failure(area_check, g, [new], f"neighbouring face {g}'s area")

@@ -45,9 +45,9 @@ def main(argv: list[str] | None = None) -> int:
         seamed = sum(f["role"] == "pipe" and bool(f["seams"]) for f in res.report["faces"])
         rows.append((jobs, wall, res.timings, seamed))
     base = rows[0][1]
-    print(f"{fx.name}: {fx.description}")
-    print("| jobs | wall s | speed-up | recognition s | tessellation s (refinement summed) "
-          "| solving s (summed) | writeback s | pipe faces seamed | report as jobs="
+    print(f"{fx.name}: {fx.notes}")
+    print("| jobs | wall s | speed-up | recognition s | tessellation s (with refinement) "
+          "| solving s | writeback s | pipe faces seamed | report as jobs="
           f"{args.jobs[0]} |")
     print("|---|---|---|---|---|---|---|---|---|")
     for jobs, wall, t, seamed in rows:

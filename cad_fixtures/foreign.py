@@ -393,44 +393,18 @@ def _edge_uses(face) -> list:
     return out
 
 
-def _uv_ends(curve, first: float, last: float, oriented_edge):
-    a, b = curve.Value(first), curve.Value(last)
-    a, b = np.array([a.X(), a.Y()]), np.array([b.X(), b.Y()])
-    return (a, b) if oriented_edge.Orientation() == _fwd() else (b, a)
-
-
 def _chain(uses: list, tol: float) -> list[list]:
     """Order edge uses (``(edge, curve, first, last)`` with the final pcurves) into closed
-    wires: each use is followed by one starting at its end vertex, the nearest in UV
-    when there are several (at a seam's vertex the loop goes on at one side only, and a
-    vertex of a sliver edge lies close to another); ``tol``: the largest UV gap."""
-    from OCP.TopExp import TopExp
+    wires, as the B-spline strip merge does (``pipeseam.occ.bspline_merge._chain``: each
+    use followed by one starting at its end vertex, the nearest in UV); ``tol``: the
+    largest UV gap."""
+    from pipeseam.occ.bspline_merge import _chain as chain
+    from pipeseam.occ.bspline_merge import _Refused
 
-    ends = [_uv_ends(c, f, l, e) for e, c, f, l in uses]
-    first = [TopExp.FirstVertex_s(e, True) for e, *_ in uses]
-    last = [TopExp.LastVertex_s(e, True) for e, *_ in uses]
-    todo = list(range(len(uses)))
-    wires = []
-    while todo:
-        k = todo.pop(0)
-        wire = [k]
-        while True:
-            cur = wire[-1]
-            cands = [(float(np.linalg.norm(ends[j][0] - ends[cur][1])), j) for j in todo
-                     if first[j].IsSame(last[cur])]
-            closing = last[cur].IsSame(first[k])
-            gap = float(np.linalg.norm(ends[k][0] - ends[cur][1]))
-            if closing and (not cands or gap <= min(cands)[0]):
-                if gap > tol:
-                    raise ForeignError("rotate: a wire of the face does not close in UV")
-                break
-            if not cands or min(cands)[0] > tol:
-                raise ForeignError("rotate: the face's edges do not close into wires")
-            j = min(cands)[1]
-            todo.remove(j)
-            wire.append(j)
-        wires.append([uses[j] for j in wire])
-    return wires
+    try:
+        return chain(uses, tol)
+    except _Refused as exc:
+        raise ForeignError(f"rotate: {exc}") from exc
 
 
 def _rotate_face(shape, index: int, fraction: float) -> tuple[object, float]:

@@ -153,7 +153,7 @@ class FaceMesh:
         if self.is_empty:
             return 0
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        return len(np.unique(e, axis=0))
+        return len(np.unique(e[:, 0] * (int(e.max(initial=0)) + 1) + e[:, 1]))
 
     def euler_characteristic(self) -> int:
         """``V - E + F`` of the welded mesh (0 for an annulus, 1 for a disk)."""
@@ -248,7 +248,8 @@ def _chain_loops(tris: np.ndarray, labels: dict[tuple[int, int], int]) -> tuple[
     that did not close."""
     half = tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     und = np.sort(half, axis=1)
-    _, inv, counts = np.unique(und, axis=0, return_inverse=True, return_counts=True)
+    key = und[:, 0] * (int(tris.max(initial=0)) + 1) + und[:, 1]  # 1-D: faster than rows
+    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
     inv = inv.reshape(-1)
     n_nonmanifold = int((counts > 2).sum())
     bnd = half[counts[inv] == 1]

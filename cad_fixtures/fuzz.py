@@ -33,7 +33,7 @@ every pipe face seamed, the output valid, valid after a STEP round trip
 (:func:`pipeseam.occ.roundtrip.write_checked`, the file re-read and checked with
 ``BRepCheck_Analyzer``), the relative area error and the worst theta spread of the
 seams about the known axis paths (the measure of the tests,
-``tests._brep_checks.angle_spread_deg``).
+``cad_fixtures.pipes.angle_spread_deg``).
 """
 
 from __future__ import annotations
@@ -686,7 +686,7 @@ class FuzzOutcome:
         ``BRepGProp`` sees a change); NaN when not measured.  A failure when above
         1e-6 or when :func:`pipeseam.occ.pipeline._same_area` says the area changed.
     spread_deg : float
-        Worst theta spread of a seam (degrees, ``tests._brep_checks.angle_spread_deg``
+        Worst theta spread of a seam (degrees, ``cad_fixtures.pipes.angle_spread_deg``
         on the face of the model before the foreign-style variant); 0 without seams.
     failures : list of tuple
         ``(reason, detail)``: what misses a target; ``reason`` is short, for grouping.
@@ -724,9 +724,9 @@ def seam_spreads(fx: Fixture, report: dict) -> dict[int, float]:
 
     Each seam is measured on the face of ``meta["base_shape"]`` its face comes from (the
     whole closed face: a split half is measured on the surface it was cut from) with
-    ``tests._brep_checks.angle_spread_deg``, the measure of the pipeline tests.
+    ``cad_fixtures.pipes.angle_spread_deg``, the measure of the pipeline tests.
     """
-    from tests._brep_checks import angle_spread_deg
+    from cad_fixtures.pipes import angle_spread_deg
 
     base = _faces(fx.meta.get("base_shape", fx.shape))
     source = fx.meta.get("source", list(range(len(base))))

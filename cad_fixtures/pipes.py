@@ -587,3 +587,58 @@ def all_fixtures(extra: bool = True) -> list[Fixture]:
     """Build every fixture (and the extra ones), in registry order."""
     gens = list(FIXTURES.values()) + (list(EXTRA_FIXTURES.values()) if extra else [])
     return [g() for g in gens]
+
+
+# ------------------------------------------------------------ the tests' spread measure
+def _unwrapped_spread(angles: np.ndarray, period: float = 2 * np.pi) -> float:
+    a = np.asarray(angles, dtype=float)
+    d = (a - a[0] + 0.5 * period) % period - 0.5 * period
+    return float(np.degrees(d.max() - d.min()) * (2 * np.pi / period))
+
+
+#: Surface types whose own parameter is the circumferential angle (names of GeomAbs
+#: values; see :func:`angle_spread_deg`).
+ANALYTIC_NAMES = ("GeomAbs_Cylinder", "GeomAbs_Cone", "GeomAbs_Sphere", "GeomAbs_Torus")
+
+
+def _analytic() -> tuple:
+    from OCP.GeomAbs import GeomAbs_SurfaceType
+
+    return tuple(getattr(GeomAbs_SurfaceType, n) for n in ANALYTIC_NAMES)
+
+
+def _circumferential_parameter(face) -> int:
+    """0 (u) or 1 (v): the parameter the face's loops run along, i.e. the one whose range
+    on the face is a full period (a torus elbow: v; a torus fillet ring: u)."""
+    from OCP.BRepTools import BRepTools
+
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    return 0 if abs((u1 - u0) - 2 * np.pi) < abs((v1 - v0) - 2 * np.pi) else 1
+
+
+def angle_spread_deg(face, polyline: np.ndarray, axis_paths: list[np.ndarray]) -> float:
+    """Spread (max - min, degrees) of the circumferential angle along a seam polyline.
+
+    Analytic faces: the face's own surface parameter (``ShapeAnalysis_Surface.ValueOfUV``);
+    others: :func:`circumferential_angle` about the nearest known axis path.
+    The seam's end points are left out (they are snapped onto the loops).
+    """
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.gp import gp_Pnt
+    from OCP.ShapeAnalysis import ShapeAnalysis_Surface
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(polyline, dtype=float)
+    kind = BRepAdaptor_Surface(face).GetType()
+    if kind in _analytic():
+        sas = ShapeAnalysis_Surface(BRep_Tool.Surface_s(face))
+        loc = face.Location().Transformation().Inverted()
+        uv = []
+        for p in pts:
+            q = gp_Pnt(*map(float, p)).Transformed(loc)
+            r = sas.ValueOfUV(q, 1e-7)
+            uv.append((r.X(), r.Y()))
+        return _unwrapped_spread(np.array(uv)[:, _circumferential_parameter(face)])
+    best = min(axis_paths, key=lambda a: float(cKDTree(a).query(pts)[0].mean()))
+    return _unwrapped_spread(circumferential_angle(pts, best))

@@ -6,18 +6,21 @@ import functools
 
 import numpy as np
 from OCP.BRep import BRep_Tool
-from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
+from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepCheck import BRepCheck_Analyzer
-from OCP.GeomAbs import GeomAbs_SurfaceType
-from OCP.gp import gp_Pnt
-from OCP.ShapeAnalysis import ShapeAnalysis_Surface
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FORWARD, TopAbs_REVERSED, TopAbs_WIRE
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Iterator
 from scipy.spatial import cKDTree
 
 from cad_fixtures import EXTRA_FIXTURES, FIXTURES
-from cad_fixtures.pipes import circumferential_angle
+from cad_fixtures.pipes import (  # noqa: F401 - re-exported for the tests
+    _analytic,
+    _circumferential_parameter,
+    _unwrapped_spread,
+    angle_spread_deg,
+    circumferential_angle,
+)
 from pipeseam.occ import faces_of
 from pipeseam.occ.pipeline import _same_area
 from pipeseam.occ.tessellate import model_size
@@ -112,46 +115,5 @@ def seam_edge_count(face) -> int:
     return sum(1 for o in uses.values() if {TopAbs_FORWARD, TopAbs_REVERSED} <= o)
 
 
-def _unwrapped_spread(angles: np.ndarray, period: float = 2 * np.pi) -> float:
-    a = np.asarray(angles, dtype=float)
-    d = (a - a[0] + 0.5 * period) % period - 0.5 * period
-    return float(np.degrees(d.max() - d.min()) * (2 * np.pi / period))
-
-
-ANALYTIC = (
-    GeomAbs_SurfaceType.GeomAbs_Cylinder,
-    GeomAbs_SurfaceType.GeomAbs_Cone,
-    GeomAbs_SurfaceType.GeomAbs_Sphere,
-    GeomAbs_SurfaceType.GeomAbs_Torus,
-)
-
-
-def _circumferential_parameter(face) -> int:
-    """0 (u) or 1 (v): the parameter the face's loops run along, i.e. the one whose range
-    on the face is a full period (a torus elbow: v; a torus fillet ring: u)."""
-    from OCP.BRepTools import BRepTools
-
-    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
-    return 0 if abs((u1 - u0) - 2 * np.pi) < abs((v1 - v0) - 2 * np.pi) else 1
-
-
-def angle_spread_deg(face, polyline: np.ndarray, axis_paths: list[np.ndarray]) -> float:
-    """Spread (max - min, degrees) of the circumferential angle along a seam polyline.
-
-    Analytic faces: the face's own surface parameter (``ShapeAnalysis_Surface.ValueOfUV``);
-    others: :func:`cad_fixtures.circumferential_angle` about the nearest known axis path.
-    The seam's end points are left out (they are snapped onto the loops).
-    """
-    pts = np.asarray(polyline, dtype=float)
-    kind = BRepAdaptor_Surface(face).GetType()
-    if kind in ANALYTIC:
-        sas = ShapeAnalysis_Surface(BRep_Tool.Surface_s(face))
-        loc = face.Location().Transformation().Inverted()
-        uv = []
-        for p in pts:
-            q = gp_Pnt(*map(float, p)).Transformed(loc)
-            r = sas.ValueOfUV(q, 1e-7)
-            uv.append((r.X(), r.Y()))
-        return _unwrapped_spread(np.array(uv)[:, _circumferential_parameter(face)])
-    best = min(axis_paths, key=lambda a: float(cKDTree(a).query(pts)[0].mean()))
-    return _unwrapped_spread(circumferential_angle(pts, best))
+# the spread measure lives with the fixtures' known answers (cad_fixtures.pipes)
+ANALYTIC = _analytic()

@@ -415,7 +415,6 @@ def _rotate_face(shape, index: int, fraction: float) -> tuple[object, float]:
     from OCP.gp import gp_Vec2d
     from OCP.ShapeBuild import ShapeBuild_ReShape
     from OCP.TopLoc import TopLoc_Location
-    from OCP.TopoDS import TopoDS_Face, TopoDS_Wire
 
     BRep_Builder, BRep_Tool, _ = _occ()
     face = _faces(shape)[index]
@@ -500,15 +499,10 @@ def _rotate_face(shape, index: int, fraction: float) -> tuple[object, float]:
         builder.UpdateEdge(_edge(e, _fwd()), d[_fwd()], d[_rev()], new_surf, loc,
                            BRep_Tool.Tolerance_s(e))
 
-    merged = TopoDS_Face()
-    builder.MakeFace(merged, new_surf, loc, BRep_Tool.Tolerance_s(face))
-    for wire_uses in _chain(final, 1e3 * ptol):
-        w = TopoDS_Wire()
-        builder.MakeWire(w)
-        for e, *_ in wire_uses:
-            builder.Add(w, e)
-        w.Closed(True)
-        builder.Add(merged, w)
+    from pipeseam.occ.bspline_merge import face_of_wires
+
+    merged = face_of_wires(builder, new_surf, loc, BRep_Tool.Tolerance_s(face),
+                           _chain(final, 1e3 * ptol))
     merged.Orientation(a.Orientation())
     if not _valid(merged):
         raise ForeignError(f"rotate: face {index}: the re-joined face is not valid")

@@ -689,6 +689,20 @@ def _map_pcurve(c, first: float, last: float, m: np.ndarray, off: np.ndarray):
     return bs
 
 
+def face_of_wires(builder, surf, loc, tol: float, wires: list[list]) -> TopoDS_Face:
+    """A face on ``surf`` bounded by closed wires of edge uses (``_chain``'s output)."""
+    face = TopoDS_Face()
+    builder.MakeFace(face, surf, loc, tol)
+    for wire_uses in wires:
+        w = TopoDS_Wire()
+        builder.MakeWire(w)
+        for e, *_ in wire_uses:
+            builder.Add(w, e)
+        w.Closed(True)
+        builder.Add(face, w)
+    return face
+
+
 def _chain(uses: list, tol: float) -> list[list]:
     """Order edge uses ``(edge, pcurve, first, last)`` into closed wires: each use is
     followed by one starting at its end vertex, the nearest in UV."""
@@ -777,16 +791,9 @@ def _merged_face(pieces: list[_Piece], surf, period: float, tol: float):
                                BRep_Tool.Tolerance_s(e))
             builder.Range(e, surf, loc, *d["range"])
             touched.append(e)
-        face = TopoDS_Face()
-        builder.MakeFace(face, surf, loc, max(tol_face, 1e-7))
         _, _, t0, t1 = surf.Bounds()
-        for wire_uses in _chain(final, 1e-6 * (abs(period) + abs(t1 - t0)) + 1e-9):
-            w = TopoDS_Wire()
-            builder.MakeWire(w)
-            for e, *_ in wire_uses:
-                builder.Add(w, e)
-            w.Closed(True)
-            builder.Add(face, w)
+        face = face_of_wires(builder, surf, loc, max(tol_face, 1e-7),
+                             _chain(final, 1e-6 * (abs(period) + abs(t1 - t0)) + 1e-9))
     except BaseException:
         _drop_pcurves(touched, surf)
         raise

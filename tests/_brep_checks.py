@@ -117,3 +117,16 @@ def seam_edge_count(face) -> int:
 
 # the spread measure lives with the fixtures' known answers (cad_fixtures.pipes)
 ANALYTIC = _analytic()
+
+
+def assert_seams_are_output_edges(shape_in, res, entries: list) -> None:
+    """Every written seam of the pipe ``entries`` lies on edges of its output faces (within
+    the write-back tolerance of ``shape_in``); at least one is checked unless no entry is
+    a 2-loop face."""
+    tol = tolerance(shape_in)
+    checked = 0
+    for f in entries:
+        for poly in f["seams"]:
+            assert seam_distance(res.shape, f["output_faces"], np.array(poly)) <= tol
+            checked += 1
+    assert checked or not any(f["loops"] == 2 for f in entries)

@@ -26,9 +26,9 @@ from pipeseam.occ import faces_of  # noqa: E402
 from tests._brep_checks import (  # noqa: E402
     ALL,
     angle_spread_deg,
+    assert_seams_are_output_edges,
     is_valid,
     same_area,
-    seam_distance,
     seam_edge_count,
     tolerance,
 )
@@ -259,13 +259,7 @@ def test_every_pipe_face_seamed(name, kind, mode):
 @pytest.mark.parametrize("name,kind,mode", CASES)
 def test_seams_are_output_edges(name, kind, mode):
     vx, res = variant(name, kind), seamed(name, kind, mode)
-    tol = tolerance(vx.shape)
-    checked = 0
-    for f in _pipe_entries(res.report):
-        for poly in f["seams"]:
-            assert seam_distance(res.shape, f["output_faces"], np.array(poly)) <= tol
-            checked += 1
-    assert checked or not any(_seamable(f) for f in _pipe_entries(res.report))
+    assert_seams_are_output_edges(vx.shape, res, _pipe_entries(res.report))
 
 
 @pytest.mark.parametrize("name,kind,mode", CASES)

@@ -14,11 +14,11 @@ from pipeseam.occ.pipeline import add_seams_to_shape  # noqa: E402
 from tests._brep_checks import (  # noqa: E402
     ALL,
     angle_spread_deg,
+    assert_seams_are_output_edges,
     fixture,
     fixture_mode_cases,
     is_valid,
     same_area,
-    seam_distance,
     seam_edge_count,
     seamed,
     tolerance,
@@ -72,13 +72,7 @@ def test_every_pipe_face_seamed(name, mode):
 @pytest.mark.parametrize("name,mode", CASES)
 def test_seams_are_output_edges(name, mode):
     fx, res = fixture(name), seamed(name, mode)
-    tol = tolerance(fx.shape)
-    checked = 0
-    for f in _pipe_entries(res.report):
-        for poly in f["seams"]:
-            assert seam_distance(res.shape, f["output_faces"], np.array(poly)) <= tol
-            checked += 1
-    assert checked or not any(_seamable(f) for f in _pipe_entries(res.report))
+    assert_seams_are_output_edges(fx.shape, res, _pipe_entries(res.report))
 
 
 @pytest.mark.parametrize("name,mode", CASES)

@@ -48,6 +48,67 @@ def _hole_polygon(xy: np.ndarray, period: float, x0: float) -> np.ndarray:
     return np.c_[x, xy[:, 1]]
 
 
+#: Growth of the graded lattice's spacing per unit distance from a hole.
+_GRADING = 0.5
+
+
+def _graded_lattice(x0: float, length: float, ymin: float, ymax: float, H: float,
+                    holes: list[np.ndarray], hole_h: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Points of triangular lattices graded from each hole's spacing ``hole_h[k]`` (at the
+    hole) to ``H`` (away from the holes), periodic in x over ``[x0, x0 + length)``.
+
+    The target spacing at ``p`` is ``min(H, min_k hole_h[k] + _GRADING * dist(p, hole k))``;
+    level ``L`` (spacing ``h0 * 2**L``, the last level ``H``) contributes the points whose
+    target lies in its band, and a point closer than 0.6 of its spacing to a finer level's
+    point is dropped.  Returns the points and each point's spacing.
+    """
+    h0 = min(hole_h)
+    levels = [h0]
+    while levels[-1] * 2.0 < H / 1.25:
+        levels.append(levels[-1] * 2.0)
+    levels.append(H)
+    samples, owner = [], []
+    for k, hp in enumerate(holes):
+        closed = np.vstack([hp, hp[:1]])
+        seg = np.diff(closed, axis=0)
+        pts = np.vstack([closed[:-1] + f * seg for f in np.linspace(0.0, 1.0, 4, endpoint=False)])
+        for shift in (-length, 0.0, length):
+            samples.append(pts + [shift, 0.0])
+            owner.append(np.full(len(pts), k))
+    samples, owner = np.vstack(samples), np.concatenate(owner)
+    base_h = np.asarray(hole_h)[owner]
+    reach = (H - h0) / _GRADING
+    ylo = max(ymin, float(min(hp[:, 1].min() for hp in holes)) - reach)
+    yhi = min(ymax, float(max(hp[:, 1].max() for hp in holes)) + reach)
+    tree = cKDTree(samples)
+    out, spacing = [], []
+    accepted = None
+    for L, hl in enumerate(levels):
+        top = L == len(levels) - 1
+        lat, hx = _lattice(x0, length, ymin, ymax, hl) if top else _lattice(x0, length, ylo, yhi, hl)
+        if not len(lat):
+            continue
+        # the target spacing: nearest few hole samples (holes of different spacing)
+        kq = min(8, len(samples))
+        d, j = tree.query(lat, k=kq)
+        d, j = np.atleast_2d(d), np.atleast_2d(j)
+        target = np.minimum(H, np.min(base_h[j] + _GRADING * d, axis=1))
+        sel = target >= hl if top else (target < levels[L + 1]) & (target >= (hl if L else 0.0))
+        lat = lat[sel]
+        if accepted is not None and len(lat):
+            wrapped = np.vstack([accepted + [shift, 0.0] for shift in (-length, 0.0, length)])
+            dd, _ = cKDTree(wrapped).query(lat)
+            lat = lat[dd > 0.6 * hx]
+        if not len(lat):
+            continue
+        out.append(lat)
+        spacing.append(np.full(len(lat), hx))
+        accepted = lat if accepted is None else np.vstack([accepted, lat])
+    if not out:
+        return np.zeros((0, 2)), np.zeros(0)
+    return np.vstack(out), np.concatenate(spacing)
+
+
 def refine_holed_face(fm: FaceMesh, ends: tuple[int, int], *, first_id: int = 0) -> FaceMesh:
     """Rebuild the triangulation of a periodic pipe face with holes.
 
@@ -94,25 +155,35 @@ def refine_holed_face(fm: FaceMesh, ends: tuple[int, int], *, first_id: int = 0)
     spacing = [np.linalg.norm(np.roll(p, -1, 0) - p, axis=1) for p in loop_pts]
     # the end loops' spacing, but at most twice the holes' (the hole fill needs the
     # triangles around a hole not much larger than its loop's edges)
-    h = float(min(np.mean(np.concatenate(spacing[:2])), 2.0 * np.mean(np.concatenate(spacing[2:]))))
+    H = float(np.mean(np.concatenate(spacing[:2])))
+    h = float(min(H, 2.0 * np.mean(np.concatenate(spacing[2:]))))
     three = [np.vstack([c[:-1] + [k * length, 0.0] for k in (-1, 0, 1)] + [c[-1:] + [length, 0.0]]) for c in sc]
     polygon = np.vstack([three[0], three[1][::-1]])
     hole_copies = [hp + [k * length, 0.0] for hp in hole_polys for k in (-1, 0, 1)]
     ymin = float(min(c[:, 1].min() for c in sc))
     ymax = float(max(c[:, 1].max() for c in sc))
-    lat, hx = _lattice(x0, length, ymin, ymax, h)
-    lat = lat[_inside(lat, polygon)] if len(lat) else lat
-    for hp in hole_copies:
-        if len(lat):
-            lat = lat[~_inside(lat, hp)]
     dense = []
     for c in three + [np.vstack([hp, hp[:1]]) for hp in hole_copies]:
         seg = np.diff(c, axis=0)
         for f in np.linspace(0.0, 1.0, 5, endpoint=False):
             dense.append(c[:-1] + f * seg)
+    if h >= H / 2.0:
+        lat, hx = _lattice(x0, length, ymin, ymax, h)
+        local = np.full(len(lat), hx)
+    else:
+        # holes much finer than the end loops: a lattice graded from the holes' spacing
+        # out to the end loops' (a uniform one at the holes' spacing can be 50x larger)
+        hole_h = [min(H, 2.0 * float(np.mean(sp))) for sp in spacing[2:]]
+        lat, local = _graded_lattice(x0, length, ymin, ymax, H, hole_polys, hole_h)
+        hx = float(local.min()) if len(local) else h
+    keep = _inside(lat, polygon) if len(lat) else np.zeros(0, bool)
+    for hp in hole_copies:
+        if keep.any():
+            keep &= ~_inside(lat, hp)
+    lat, local = lat[keep], local[keep]
     if len(lat):
         dist, _ = cKDTree(np.vstack(dense)).query(lat)
-        lat = lat[dist > 0.6 * hx]
+        lat = lat[dist > 0.6 * local]
     nb = [len(n) for n in loops_old]
     bnd = np.vstack([xy[0], xy[1]] + [hp / scale for hp in hole_polys]) * scale
     n_fixed = len(bnd)

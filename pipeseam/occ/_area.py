@@ -158,17 +158,17 @@ def _fingerprint(face: TopoDS_Shape) -> tuple[float, int]:
     return plain_area(face), n
 
 
-def remembered(cache: dict, measure, face: TopoDS_Shape) -> float:
-    """``measure(face)``, remembered in ``cache`` by the face's fingerprint."""
-    key = (measure.__name__, *_fingerprint(face))
+def remembered(cache: dict, measure, face: TopoDS_Shape, *args) -> float:
+    """``measure(face, *args)``, remembered in ``cache`` by the face's fingerprint."""
+    key = (measure.__name__, *args, *_fingerprint(face))
     if key not in cache:
-        cache[key] = measure(face)
+        cache[key] = measure(face, *args)
     return cache[key]
 
 
-def _gprop_area(face) -> float:
+def _gprop_area(face, eps: float = 1e-9) -> float:
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(face, props, 1e-9)
+    BRepGProp.SurfaceProperties_s(face, props, eps)
     return props.Mass()
 
 
@@ -196,12 +196,26 @@ class AreaCheck:
         self._fast: dict[int, float] = {}
         self._accurate: dict[int, float] = {}
         self._new: dict = {}  # measures of new faces, by fingerprint (see remembered)
+        self._eps: dict[int, float] = {}
+
+    def eps(self, index: int) -> float:
+        """BRepGProp's relative accuracy for input face ``index`` and its replacements:
+        errors a thousandth of the budget on this face (at most 1e-6, at least 1e-9; a
+        tighter estimate costs twice the time and tells nothing the budget needs)."""
+        if index not in self._eps:
+            rough = abs(_gprop_area(self.faces[index], 1e-5))
+            self._eps[index] = float(min(1e-6, max(1e-9, 1e-3 * self.budget / max(rough, 1e-300))))
+        return self._eps[index]
+
+    def _measure(self, index: int, faces: list) -> float:
+        e = self.eps(index)
+        return sum(remembered(self._new, _gprop_area, f, e) for f in faces)
 
     def fast(self, index: int, new_faces: list) -> tuple[float, float]:
         """BRepGProp's areas of input face ``index`` and of ``new_faces`` (both kept)."""
         if index not in self._fast:
-            self._fast[index] = _gprop_area(self.faces[index])
-        return self._fast[index], sum(remembered(self._new, _gprop_area, f) for f in new_faces)
+            self._fast[index] = _gprop_area(self.faces[index], self.eps(index))
+        return self._fast[index], self._measure(index, new_faces)
 
     def face_change(self, index: int, new_faces: list) -> float:
         """``|change|`` of input face ``index``'s area when replaced by ``new_faces``:
@@ -228,10 +242,8 @@ class AreaCheck:
             if len(new) == 1 and new[0].IsSame(self.faces[fr.index]):
                 continue
             replaced[fr.index] = new
-            if fr.index not in self._fast:
-                self._fast[fr.index] = _gprop_area(self.faces[fr.index])
-            a0 = self._fast[fr.index]
-            change[fr.index] = sum(remembered(self._new, _gprop_area, f) for f in new) - a0
+            a0, a1 = self.fast(fr.index, new)
+            change[fr.index] = a1 - a0
         if abs(sum(change.values())) <= self.budget and \
                 all(abs(d) <= 0.1 * self.budget for d in change.values()):
             return True, {}

@@ -115,6 +115,7 @@ class MeshResult:
     seam_report: dict | None = None
     output: Path | None = None
     curves: dict = field(default_factory=dict)
+    volume: Any = None  # hex.VolumeMesh with volume=True
 
 
 def _face_props(shape) -> tuple[np.ndarray, np.ndarray]:
@@ -276,6 +277,7 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
          structured: bool = True, seam_report: dict | None = None,
          min_elements: int = 2, counts: str = "balanced",
          min_around: int = DEFAULT_MIN_AROUND, conformal: bool = True,
+         volume: bool = False, layers: int | None = None, only_hex: bool = False,
          **seam_options: Any) -> MeshResult:
     """Seam a model (split mode) and mesh it with gmsh: structured quads on the pipe faces.
 
@@ -311,6 +313,18 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         faces (OCCT's general fuse), so that a shared face carries one mesh; the seams,
         the report's faces and the mesh are then those of the conformal model
         (``report["conformal"]``: solids and faces before and after).
+    volume : bool
+        Also mesh the solids (:mod:`pipeseam.meshing.hex`): hexahedra on the pipe-like
+        solids (hollow pipes: layers through the wall; rods: an O-grid), gmsh's
+        tetrahedra on the others; ``report["volume"]`` per solid and overall (kind,
+        element counts, ``hex_share``, ``min_sj`` {min, p5, mean}), ``result.volume``
+        the elements; the output file then holds the volume elements, one physical
+        group (element set) per solid.
+    layers : int, optional
+        With ``volume``: elements through a hollow pipe's wall (default from the size,
+        at least 2).
+    only_hex : bool
+        With ``volume``: leave the solids that are not pipe-like unmeshed (reported).
     **seam_options
         Passed to :func:`pipeseam.add_seams` (``linear_deflection``, ``tolerance``, ...).
 
@@ -349,6 +363,10 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     min_elements = _options.count("min_elements", min_elements)
     _options.check_outputs([], [("output", output)], make_folders=("output",))
     min_around = check_min_around(min_around)
+    if volume:
+        from pipeseam.meshing.hex import check_layers
+
+        layers = check_layers(layers)
     src = to_topods(shape)
     conformal_info, plain = None, None
     if structured:
@@ -359,7 +377,8 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         if seam_report is None:
             seam_report = _classify_only(src)
     h = float(size) if size is not None else _default_size(model)
-    st = _Settings(h, structured, min_elements, min_around, counts)
+    st = _Settings(h, structured, min_elements, min_around, counts,
+                   volume=bool(volume), layers=layers, only_hex=bool(only_hex))
     with _options.atomic_output(output, make_folders=True) as out_tmp:
         result = _mesh_model(gmsh, model, seam_report, st, out_tmp)
         if plain is not None and conformal_info["applied"] and not _all_good(result):
@@ -461,6 +480,9 @@ class _Settings:
     rule: str = "balanced"
     relocate: bool = True
     remesh: bool = True
+    volume: bool = False
+    layers: int | None = None
+    only_hex: bool = False
 
 
 def _around(sides: dict, counts: dict[int, int], inp_of: dict[int, int]) -> dict[int, int]:
@@ -644,6 +666,12 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     surf_edges = {s.tag: set(map(tuple, mq.element_edges(s.quads, s.triangles).tolist()))
                   for s in surfs}
     conforming, n_bad = _conformity(gmsh, row, surf_edges)
+    volume = None
+    if st.volume:  # the solids, on this surface mesh (pipeseam.meshing.hex)
+        from pipeseam.meshing.hex import build_volumes
+
+        volume = build_volumes(gmsh, nodes, ntags, surfs, h, layers=st.layers,
+                               only_hex=st.only_hex)
     if output is not None:
         Path(output).parent.mkdir(parents=True, exist_ok=True)
         gmsh.write(str(output))
@@ -669,13 +697,16 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
               "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}
+    if volume is not None:
+        report["volume"] = volume.report
+        report["notes"].extend(volume.report["notes"])
     curves = {}
     for _, c in gmsh.model.getEntities(1):
         _, _, en = gmsh.model.mesh.getElements(1, c)
         if len(en):
             curves[c] = row[np.asarray(en[0], dtype=np.int64)].reshape(-1, 2)
     return MeshResult(nodes, surfs, report, output=Path(output) if output else None,
-                      curves=curves)
+                      curves=curves, volume=volume)
 
 
 def _around_notes(raised: list[dict], n: int) -> list[str]:

@@ -1,0 +1,552 @@
+"""Hexahedral meshes of pipe solids (``pipeseam mesh --volume``, ``mesh(volume=True)``).
+
+The hexahedra are built directly on the conforming structured quad mesh of the pipe
+walls that the surface meshing made (:mod:`pipeseam.meshing.driver`), inside the same
+gmsh session:
+
+* a *pipe-like solid* is one whose pipe faces are all transfinite patches forming one
+  or two tube walls (topological cylinder grids, :func:`~._hexgrid.cylinder_rings`),
+  and whose other faces are planar end caps bounded by the walls' end loops;
+* a *hollow pipe* (two walls): every outer wall node is projected onto the inner wall
+  (gmsh ``getClosestPoint`` on the inner patches, on the inner end loop's curves for
+  the end rings), and the segment between is cut into ``layers`` elements: one
+  hexahedron per wall quad and layer;
+* a *rod* (one wall): per ring of wall nodes an O-grid (:class:`~._hexgrid.OGrid`: a
+  central block and four around it; any even count around), swept along the rings;
+* the walls' nodes are the surface mesh's own, and the nodes made on an end ring are
+  keyed by the wall nodes they come from, so solids of a run that share an end face
+  share its nodes (conforming across the joint);
+* every other solid gets gmsh's tetrahedra (pyramids on its quadrangular faces),
+  conforming with the hex solids through the faces they share with the walls, not
+  through end caps (the caps' surface mesh is not the hexahedra's faces); with
+  ``only_hex`` they are left out.
+
+Each solid is one gmsh volume entity and one physical group ``solid<tag>`` (an element
+set per solid in ``.inp``); the quality is gmsh's ``minSJ`` (scaled Jacobian).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeseam import _options
+from pipeseam.meshing import quality as mq
+from pipeseam.meshing._hexgrid import (
+    GridError,
+    OGrid,
+    cylinder_rings,
+    hex_volumes,
+    layered_hexes,
+    map_template,
+    quad_components,
+)
+
+__all__ = ["VolumeMesh", "build_volumes", "check_layers"]
+
+#: gmsh element types of volume elements and their names.
+ELEMENT_NAMES = {4: "tetrahedra", 5: "hexahedra", 6: "prisms", 7: "pyramids"}
+_HEX = 5
+
+
+def check_layers(value) -> int | None:
+    """``layers`` as a positive integer (None stays None), else :class:`OptionError`."""
+    if value is None:
+        return None
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return _options.count("layers", value)
+
+
+@dataclass
+class VolumeMesh:
+    """The volume mesh of :func:`pipeseam.mesh` with ``volume=True``.
+
+    Attributes
+    ----------
+    nodes : (n, 3) float
+        Every node of the model after the volume meshing (surface and volume nodes).
+    node_tags : (n,) int
+        Their gmsh tags.
+    elements : dict
+        gmsh element type -> ``(e, k)`` rows of :attr:`nodes`.
+    solid_of : dict
+        gmsh element type -> ``(e,)`` gmsh volume tag of each element.
+    quality : dict
+        gmsh element type -> ``(e,)`` gmsh ``minSJ``.
+    report : dict
+        ``report["volume"]`` of the mesh report.
+    """
+
+    nodes: np.ndarray
+    node_tags: np.ndarray
+    elements: dict = field(default_factory=dict)
+    solid_of: dict = field(default_factory=dict)
+    quality: dict = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
+
+    @property
+    def hexahedra(self) -> np.ndarray:
+        return self.elements.get(_HEX, np.zeros((0, 8), dtype=np.int64))
+
+
+@dataclass
+class _Solid:
+    tag: int
+    surfaces: list[int]
+    kind: str = ""
+    reason: str = ""
+    walls: list[np.ndarray] = field(default_factory=list)       # ring grids (tags)
+    wall_surfaces: list[list[int]] = field(default_factory=list)
+    caps: list[int] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+    hexes: np.ndarray | None = None                              # provisional ids
+
+
+class _Nodes:
+    """Node ids while building: gmsh tags of existing nodes (>= 0) and new nodes as
+    ``-1 - index`` until they get tags; new nodes keyed so that solids share them."""
+
+    def __init__(self, pos_of_tag):
+        self.pos_of_tag = pos_of_tag
+        self.new_xyz: list[np.ndarray] = []
+        self.new_solid: list[int] = []
+        self.keys: dict = {}
+        self.count = 0
+
+    def add(self, keys: list, xyz: np.ndarray, solid: int) -> np.ndarray:
+        ids = np.empty(len(keys), dtype=np.int64)
+        fresh, fresh_rows = [], []
+        for r, k in enumerate(keys):
+            got = self.keys.get(k)
+            if got is None:
+                got = -1 - self.count
+                self.keys[k] = got
+                self.count += 1
+                fresh_rows.append(r)
+            ids[r] = got
+        if fresh_rows:
+            self.new_xyz.append(np.asarray(xyz)[fresh_rows])
+            self.new_solid.extend([solid] * len(fresh_rows))
+            fresh.extend(fresh_rows)
+        return ids
+
+    def xyz(self, ids: np.ndarray) -> np.ndarray:
+        ids = np.asarray(ids)
+        out = np.empty(ids.shape + (3,))
+        old = ids >= 0
+        out[old] = self.pos_of_tag(ids[old])
+        if (~old).any():
+            new = np.vstack(self.new_xyz)
+            out[~old] = new[-1 - ids[~old]]
+        return out
+
+
+def _surface_nodes(s) -> np.ndarray:
+    parts = [s.quads.ravel(), s.triangles.ravel()]
+    return np.unique(np.concatenate(parts)) if any(len(p) for p in parts) else np.zeros(0, int)
+
+
+def _boundary_nodes(elems: list[np.ndarray]) -> set[int]:
+    """Nodes on edges used by one element only (elements: rows of node ids)."""
+    e = []
+    for el in elems:
+        if len(el):
+            e.append(np.sort(np.stack([el, np.roll(el, -1, axis=1)], axis=2).reshape(-1, 2),
+                             axis=1))
+    if not e:
+        return set()
+    u, c = np.unique(np.vstack(e), axis=0, return_counts=True)
+    return set(u[c == 1].ravel().tolist())
+
+
+def _plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c)
+    return c, vt[2]
+
+
+def _classify(gmsh, v: int, surf: dict, tag_of_row: np.ndarray, xyz_of_tag, size: float
+              ) -> _Solid:
+    bnd = sorted({abs(t) for _, t in gmsh.model.getBoundary([(3, v)], combined=False,
+                                                            oriented=False)})
+    sol = _Solid(v, bnd)
+    walls = [t for t in bnd if t in surf and surf[t].role == "pipe"]
+    if not walls:
+        sol.reason = "no pipe faces"
+        return sol
+    loose = [t for t in walls if not surf[t].structured or len(surf[t].triangles)]
+    if loose:
+        sol.reason = (f"pipe surface(s) {loose} not meshed as structured quad patches "
+                      "(no seams or meshed again unstructured)")
+        return sol
+    wq = [tag_of_row[surf[t].quads] for t in walls]
+    owner = np.concatenate([np.full(len(q), t) for q, t in zip(wq, walls, strict=True)])
+    allq = np.vstack(wq)
+    comps = quad_components(allq)
+    if len(comps) not in (1, 2):
+        sol.reason = f"{len(comps)} separate pipe walls (a pipe has one, a hollow pipe two)"
+        return sol
+    try:
+        grids = [cylinder_rings(allq[c]) for c in comps]
+    except GridError as exc:
+        sol.reason = f"the wall mesh is not a structured cylinder grid: {exc}"
+        return sol
+    sol.walls = grids
+    sol.wall_surfaces = [sorted(set(owner[c].tolist())) for c in comps]
+    caps = [t for t in bnd if t not in walls]
+    sol.caps = caps
+    ends = [set(g[0].tolist()) | set() for g in grids] + [set(g[-1].tolist()) for g in grids]
+    end_nodes = set().union(*ends)
+    cap_elems = [tag_of_row[surf[t].quads] for t in caps if t in surf] + \
+        [tag_of_row[surf[t].triangles] for t in caps if t in surf]
+    if len(caps) < 2 or _boundary_nodes(cap_elems) != end_nodes:
+        sol.reason = "faces other than the pipe walls and their end caps"
+        return sol
+    # every cap planar: all its nodes near the plane of the end ring(s) it touches
+    for t in caps:
+        nodes_t = tag_of_row[_surface_nodes(surf[t])]
+        rings = [g[e] for g in grids for e in (0, -1) if set(g[e].tolist()) & set(nodes_t.tolist())]
+        if not rings:
+            sol.reason = f"end face {t} touches no end of the walls"
+            return sol
+        pts = xyz_of_tag(np.concatenate(rings))
+        c, n = _plane(pts)
+        diam = float(np.ptp(pts, axis=0).max())
+        dev = np.abs((xyz_of_tag(nodes_t) - c) @ n).max()
+        if dev > 1e-3 * diam + 1e-9:
+            sol.reason = f"end face {t} is not planar (off its plane by {dev:.3g})"
+            return sol
+    n_around = [g.shape[1] for g in grids]
+    if len(grids) == 2:
+        if n_around[0] != n_around[1]:
+            pass  # the outer wall alone is the grid: the inner one is projected onto
+        sol.kind = "hollow pipe"
+    else:
+        if n_around[0] < 8 or n_around[0] % 2:
+            sol.reason = (f"{n_around[0]} elements around the rod: its O-grid needs an even "
+                          "number, at least 8")
+            return sol
+        sol.kind = "rod"
+    return sol
+
+
+def _radius(xyz: np.ndarray) -> float:
+    return float(np.linalg.norm(xyz - xyz.mean(axis=0), axis=1).mean())
+
+
+def _inner_feet(gmsh, points: np.ndarray, inner_tags: np.ndarray, inner_xyz: np.ndarray,
+                node_surfaces: dict[int, list[int]], dim: int,
+                candidates: list[int] | None = None) -> np.ndarray:
+    """Closest points of ``points`` on the inner wall: on the surfaces (dim 2) around
+    each point's nearest inner node, or on the curves ``candidates`` (dim 1)."""
+    from scipy.spatial import cKDTree
+
+    best = np.full(len(points), np.inf)
+    feet = np.zeros_like(points)
+    if dim == 2:
+        _, nn = cKDTree(inner_xyz).query(points)
+        by_surf: dict[int, list[int]] = {}
+        for r, k in enumerate(nn.tolist()):
+            for s in node_surfaces.get(int(inner_tags[k]), ()):
+                by_surf.setdefault(s, []).append(r)
+        groups = [(s, np.array(rows)) for s, rows in by_surf.items()]
+    else:
+        groups = [(c, np.arange(len(points))) for c in candidates or []]
+    for ent, rows in groups:
+        got, _ = gmsh.model.getClosestPoint(dim, ent, points[rows].ravel().tolist())
+        got = np.asarray(got, dtype=float).reshape(-1, 3)
+        d = np.linalg.norm(got - points[rows], axis=1)
+        better = d < best[rows]
+        best[rows[better]] = d[better]
+        feet[rows[better]] = got[better]
+    missing = ~np.isfinite(best)
+    if missing.any():  # no candidate: the nearest inner node
+        _, nn = cKDTree(inner_xyz).query(points[missing])
+        feet[missing] = inner_xyz[nn]
+    return feet
+
+
+def _end_curves(gmsh, caps: list[int], inner_surfaces: list[int]) -> list[int]:
+    def curves(ts):
+        return {abs(c) for _, c in gmsh.model.getBoundary([(2, t) for t in ts], combined=False,
+                                                          oriented=False)}
+    return sorted(curves(caps) & curves(inner_surfaces))
+
+
+def _build_hollow(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size: float,
+                  layers: int | None, done_rings: dict) -> None:
+    radii = [_radius(nodes.xyz(g[len(g) // 2])) for g in sol.walls]
+    o, i_ = (0, 1) if radii[0] >= radii[1] else (1, 0)
+    outer = sol.walls[o]
+    start = _known_start(outer, done_rings)
+    if start is not None:
+        outer = cylinder_rings(_wall_quads(sol, o, surf, tag_of_row), start)
+    inner_grid = sol.walls[i_]
+    inner_tags = np.unique(inner_grid)
+    inner_xyz = nodes.xyz(inner_tags)
+    node_surfaces: dict[int, list[int]] = {}
+    for t in sol.wall_surfaces[i_]:
+        for n in tag_of_row[_surface_nodes(surf[t])].tolist():
+            node_surfaces.setdefault(n, []).append(t)
+    p = nodes.xyz(outer)                                     # (J, N, 3)
+    nj, ni, _ = p.shape
+    q = np.empty_like(p)
+    if nj > 2:
+        q[1:-1] = _inner_feet(gmsh, p[1:-1].reshape(-1, 3), inner_tags, inner_xyz,
+                              node_surfaces, 2).reshape(nj - 2, ni, 3)
+    for e in (0, -1):
+        # the inner end loop at this end: the one whose nodes are nearest the ring
+        loops = [inner_grid[0], inner_grid[-1]]
+        cen = p[e].mean(axis=0)
+        loop = min(loops, key=lambda lp: np.linalg.norm(nodes.xyz(lp).mean(axis=0) - cen))
+        caps = [t for t in sol.caps
+                if set(tag_of_row[_surface_nodes(surf[t])].tolist()) & set(loop.tolist())]
+        curves = _end_curves(gmsh, caps, sol.wall_surfaces[i_])
+        q[e] = _inner_feet(gmsh, p[e], loop, nodes.xyz(loop), {}, 1, curves)
+    thick = np.linalg.norm(q - p, axis=2)
+    tmin, tmean = float(thick.min()), float(thick.mean())
+    sol.info.update(thickness={"min": round(tmin, 6), "mean": round(tmean, 6),
+                               "max": round(float(thick.max()), 6)})
+    if tmin < 0.05 * tmean or tmin < 1e-6 * size:
+        sol.kind, sol.reason = "", (f"the wall thickness goes down to {tmin:.3g} "
+                                    f"(mean {tmean:.3g}): no layers fit")
+        return
+    n_layers = layers if layers is not None else max(2, int(round(tmean / size)))
+    if tmin < size:
+        sol.notes.append(f"solid {sol.tag}: the wall ({tmin:.3g} thick at the thinnest) is "
+                         f"thinner than the size {size:g}: {n_layers} layers")
+    grid = np.empty((nj, ni, n_layers + 1), dtype=np.int64)
+    grid[:, :, 0] = outer
+    for k in range(1, n_layers + 1):
+        xyz = p + (q - p) * (k / n_layers)
+        keys = [("layer", int(t), k, n_layers) for t in outer.ravel().tolist()]
+        grid[:, :, k] = nodes.add(keys, xyz.reshape(-1, 3), sol.tag).reshape(nj, ni)
+    sol.hexes = layered_hexes(grid)
+    sol.info.update(layers=n_layers, around=ni, along=nj - 1)
+    for e in (0, -1):
+        done_rings[frozenset(outer[e].tolist())] = outer[e].tolist()
+
+
+def _wall_quads(sol: _Solid, w: int, surf: dict, tag_of_row) -> np.ndarray:
+    return np.vstack([tag_of_row[surf[t].quads] for t in sol.wall_surfaces[w]])
+
+
+def _known_start(grid: np.ndarray, done_rings: dict) -> list[int] | None:
+    for e in (0, -1):
+        got = done_rings.get(frozenset(grid[e].tolist()))
+        if got is not None:
+            return got
+    return None
+
+
+def _build_rod(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size: float,
+               done_rings: dict) -> None:
+    wall = sol.walls[0]
+    start = _known_start(wall, done_rings)
+    if start is not None:
+        wall = cylinder_rings(_wall_quads(sol, 0, surf, tag_of_row), start)
+    nj, ni = wall.shape
+    og = OGrid.for_ring(ni, max(1, int(round(ni / 48))))
+    x = map_template(og, nodes.xyz(wall))
+    q = og.quads()
+    ids = np.empty((nj, og.n_nodes), dtype=np.int64)
+    ring_pos = og.ring_nodes
+    others = np.setdiff1d(np.arange(og.n_nodes), ring_pos)
+    for j in range(nj):
+        ids[j, ring_pos] = wall[j]
+        key0 = (int(wall[j, 0]), int(wall[j, 1]))
+        keys = [("ogrid", key0, og.m1, og.m2, og.layers, int(d)) for d in others]
+        ids[j, others] = nodes.add(keys, x[j, others], sol.tag)
+    sol.hexes = np.hstack([ids[:-1][:, q].reshape(-1, 4), ids[1:][:, q].reshape(-1, 4)])
+    sol.info.update(around=ni, along=nj - 1, ogrid={"central": [og.m1, og.m2],
+                                                   "layers": og.layers})
+    for e in (0, -1):
+        done_rings[frozenset(wall[e].tolist())] = wall[e].tolist()
+
+
+def _order(sols: list[_Solid]) -> list[_Solid]:
+    """Hex solids in breadth-first order over shared end rings (a run's solids one after
+    the other, so each takes its ring order from the one before)."""
+    key = {s.tag: {frozenset(g[e].tolist()) for g in s.walls for e in (0, -1)} for s in sols}
+    left, out = list(sols), []
+    while left:
+        queue = [left.pop(0)]
+        while queue:
+            s = queue.pop(0)
+            out.append(s)
+            nb = [t for t in left if key[t.tag] & key[s.tag]]
+            for t in nb:
+                left.remove(t)
+            queue.extend(nb)
+    return out
+
+
+def _solid_summary(types: dict[int, int], q: np.ndarray) -> dict:
+    n = sum(types.values())
+    return {"elements": n, **{ELEMENT_NAMES.get(t, str(t)): c for t, c in sorted(types.items())},
+            "hex_share": round(types.get(_HEX, 0) / n, 4) if n else None,
+            "min_sj": mq.quality_stats(q)}
+
+
+def build_volumes(gmsh, nodes: np.ndarray, node_tags: np.ndarray, surfaces: list, size: float,
+                  *, layers: int | None = None, only_hex: bool = False) -> VolumeMesh:
+    """Mesh the solids of the gmsh model (its surfaces already meshed): hexahedra on the
+    pipe-like ones, tetrahedra on the others (none with ``only_hex``); see the module.
+
+    ``nodes``/``node_tags``: the surface mesh's nodes and their gmsh tags; ``surfaces``:
+    the :class:`~pipeseam.meshing.driver.SurfaceMesh` list (rows of ``nodes``).
+    """
+    tag_of_row = np.asarray(node_tags, dtype=np.int64)
+    row_of_tag = np.full(int(tag_of_row.max()) + 1 if len(tag_of_row) else 1, -1, np.int64)
+    row_of_tag[tag_of_row] = np.arange(len(tag_of_row))
+
+    def xyz_of_tag(t):
+        return nodes[row_of_tag[np.asarray(t, dtype=np.int64)]]
+
+    surf = {s.tag: s for s in surfaces}
+    vols = [t for _, t in gmsh.model.getEntities(3)]
+    cad_volume = {v: float(gmsh.model.occ.getMass(3, v)) for v in vols}
+    sols = [_classify(gmsh, v, surf, tag_of_row, xyz_of_tag, size) for v in vols]
+    store = _Nodes(xyz_of_tag)
+    done_rings: dict = {}
+    notes: list[str] = []
+    for sol in _order([s for s in sols if s.kind]):
+        try:
+            if sol.kind == "hollow pipe":
+                _build_hollow(gmsh, sol, store, surf, tag_of_row, size, layers, done_rings)
+            else:
+                _build_rod(gmsh, sol, store, surf, tag_of_row, size, done_rings)
+        except GridError as exc:
+            sol.kind, sol.reason = "", str(exc)
+        notes.extend(sol.notes)
+    hex_sols = [s for s in sols if s.kind and s.hexes is not None]
+    for s in hex_sols:  # orientation and validity with the provisional ids
+        x = store.xyz(s.hexes.ravel()).reshape(-1, 3)
+        local = np.arange(len(x)).reshape(-1, 8)
+        s.hexes = s.hexes[np.arange(len(s.hexes))[:, None],
+                          _orientation_perm(x, local)]
+    tet_sols = [s for s in sols if not (s.kind and s.hexes is not None)]
+    hex_tags = {s.tag for s in hex_sols}
+    # the gmsh model: the hex solids leave the CAD volumes; the others are meshed by gmsh
+    if hex_sols:
+        gmsh.model.removeEntities([(3, s.tag) for s in hex_sols], recursive=False)
+    tet_error = None
+    if tet_sols and only_hex:
+        gmsh.model.removeEntities([(3, s.tag) for s in tet_sols], recursive=False)
+    elif tet_sols:
+        try:
+            gmsh.model.mesh.generate(3)
+        except Exception as exc:  # gmsh's own failure on a solid: reported
+            tet_error = " ".join(str(exc).split())
+    base = int(gmsh.model.mesh.getMaxNodeTag()) + 1
+    new_xyz = np.vstack(store.new_xyz) if store.new_xyz else np.zeros((0, 3))
+    new_solid = np.asarray(store.new_solid, dtype=np.int64)
+    etag = int(gmsh.model.mesh.getMaxElementTag()) + 1
+    for s in hex_sols:
+        gmsh.model.addDiscreteEntity(3, s.tag, s.surfaces)
+        mine = np.flatnonzero(new_solid == s.tag)
+        if len(mine):
+            gmsh.model.mesh.addNodes(3, s.tag, (base + mine).tolist(), new_xyz[mine].ravel().tolist())
+        h = s.hexes.copy()
+        h[h < 0] = base + (-1 - h[h < 0])
+        tags = np.arange(etag, etag + len(h))
+        etag += len(h)
+        gmsh.model.mesh.addElementsByType(s.tag, _HEX, tags.tolist(), h.ravel().tolist())
+    for s in sols:
+        if s.tag in hex_tags or not only_hex:
+            gmsh.model.addPhysicalGroup(3, [s.tag], name=f"solid{s.tag}")
+    return _collect(gmsh, sols, hex_tags, cad_volume, only_hex, tet_error, notes, size, layers)
+
+
+def _orientation_perm(x: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Per element the column order that orients it positively (the faces swapped where
+    its volume is negative)."""
+    neg = hex_volumes(x, local) < 0
+    perm = np.tile(np.arange(8), (len(local), 1))
+    perm[neg] = [4, 5, 6, 7, 0, 1, 2, 3]
+    return perm
+
+
+def _collect(gmsh, sols: list[_Solid], hex_tags: set[int], cad_volume: dict, only_hex: bool,
+             tet_error: str | None, notes: list[str], size: float, layers) -> VolumeMesh:
+    ntags, coords, _ = gmsh.model.mesh.getNodes()
+    ntags = np.asarray(ntags, dtype=np.int64)
+    xyz = np.asarray(coords, dtype=float).reshape(-1, 3)
+    row = np.full(int(ntags.max()) + 1, -1, dtype=np.int64)
+    row[ntags] = np.arange(len(ntags))
+    elements: dict[int, list] = {}
+    solid_of: dict[int, list] = {}
+    quality: dict[int, list] = {}
+    entries = []
+    for s in sols:
+        present = gmsh.model.getEntities(3)
+        types, etags, enodes = ((gmsh.model.mesh.getElements(3, s.tag))
+                                if (3, s.tag) in present else ([], [], []))
+        counts, qs = {}, []
+        for t, et, en in zip(types, etags, enodes, strict=True):
+            t = int(t)
+            k = gmsh.model.mesh.getElementProperties(t)[3]
+            conn = row[np.asarray(en, dtype=np.int64)].reshape(-1, k)
+            q = np.asarray(gmsh.model.mesh.getElementQualities(list(et), "minSJ"))
+            elements.setdefault(t, []).append(conn)
+            solid_of.setdefault(t, []).append(np.full(len(conn), s.tag))
+            quality.setdefault(t, []).append(q)
+            counts[t] = len(conn)
+            qs.append(q)
+        q_all = np.concatenate(qs) if qs else np.zeros(0)
+        if s.tag in hex_tags:
+            kind = s.kind
+        elif only_hex:
+            kind = f"skipped (only_hex): {s.reason}"
+        elif tet_error is not None:
+            kind = f"not meshed: {tet_error} ({s.reason})"
+        else:
+            kind = f"tetrahedra: {s.reason}"
+        e = {"volume": s.tag, "kind": kind, "hex": s.tag in hex_tags,
+             "cad_volume": round(cad_volume[s.tag], 9), **_solid_summary(counts, q_all)}
+        if s.tag in hex_tags:
+            h = row[np.asarray(gmsh.model.mesh.getElements(3, s.tag)[2][0],
+                               dtype=np.int64)].reshape(-1, 8)
+            vol = hex_volumes(xyz, h)
+            e["mesh_volume"] = round(float(vol.sum()), 9)
+            e["inverted"] = int((vol <= 0).sum())
+            e.update(s.info)
+        entries.append(e)
+    elements = {t: np.vstack(v) for t, v in elements.items()}
+    solid_of = {t: np.concatenate(v) for t, v in solid_of.items()}
+    quality = {t: np.concatenate(v) for t, v in quality.items()}
+    types = {t: len(v) for t, v in elements.items()}
+    q_all = np.concatenate(list(quality.values())) if quality else np.zeros(0)
+    hex_q = quality.get(_HEX, np.zeros(0))
+    tets_near_caps = _tets_on_caps(sols, hex_tags, only_hex)
+    if tets_near_caps:
+        notes.append(f"solid(s) {tets_near_caps} (tetrahedra) share an end face with a hex "
+                     "solid: not conforming there (the hexahedra do not use the end face's "
+                     "surface mesh)")
+    if any(s.tag not in hex_tags for s in sols) and not only_hex:
+        notes.append("tetrahedral solids are conforming with the hex solids through shared "
+                     "pipe walls only (pyramids on quadrangles)")
+    report = {"solids": entries, "overall": _solid_summary(types, q_all),
+              "hex": {"solids": sorted(hex_tags), **_solid_summary(
+                  {_HEX: len(hex_q)} if len(hex_q) else {}, hex_q)},
+              "other_solids": [e["volume"] for e in entries if not e["hex"]],
+              "only_hex": only_hex, "layers": layers, "size": size,
+              "requested_elements": int(round(sum(cad_volume.values()) / size ** 3)),
+              "notes": notes}
+    return VolumeMesh(xyz, ntags, elements, solid_of, quality, report)
+
+
+def _tets_on_caps(sols: list[_Solid], hex_tags: set[int], only_hex: bool) -> list[int]:
+    if only_hex:
+        return []
+    caps = {t for s in sols if s.tag in hex_tags for t in s.caps}
+    return [s.tag for s in sols if s.tag not in hex_tags and caps & set(s.surfaces)]
+
+
+def expected_cross_section_error(n_around: int) -> float:
+    """Relative area lost by an inscribed polygon of ``n_around`` sides (for checks)."""
+    return 1.0 - math.sin(2 * math.pi / n_around) * n_around / (2 * math.pi)

@@ -50,7 +50,7 @@ def bench(path: Path, mode: str, tmp: Path, jobs: int = 1) -> dict:
     t_read = time.perf_counter() - t0
     res = run_pipeline(shape, mode=mode, jobs=jobs)
     t1 = time.perf_counter()
-    rt = write_checked(res.shape, tmp / f"{path.stem}_out.step", valid=res.report["valid"])
+    rt = write_checked(res.shape, tmp / f"{path.stem}_out.step", valid=res.report["valid"], jobs=jobs)
     t_check = time.perf_counter() - t1
     cpu = _cpu() - c0
     faces = res.report["faces"]

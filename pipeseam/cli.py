@@ -248,7 +248,7 @@ def seam_file(
         roundtrip = check_file(output_path, shape)
     else:
         # written, re-read and compared with the shape in memory; healed where they differ
-        roundtrip = write_checked(res.shape, output_path, valid=bool(res.report["valid"]))
+        roundtrip = write_checked(res.shape, output_path, valid=bool(res.report["valid"]), jobs=jobs)
     report = dict(res.report)
     report["input"], report["output"] = str(input_path), str(output_path)
     report["roundtrip"] = roundtrip.to_dict()

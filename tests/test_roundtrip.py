@@ -120,6 +120,21 @@ def test_exhaust_plain_step_write_changes_the_area_and_is_healed(tmp_path):
 
 
 @needs_real
+@pytest.mark.parametrize("name, changed", [("occt_ec_exhaust", True), ("fcl_dn15_fig130", False)])
+def test_worker_measured_round_trip_is_the_same(name, changed, tmp_path):
+    """``jobs=2`` measures the shape in memory and the re-read faces in forked workers:
+    the same heals, faces changed and areas as in one process."""
+    shape = read_shape(REAL / f"{name}.step")
+    one = write_checked(shape, tmp_path / "one.step")
+    two = write_checked(shape, tmp_path / "two.step", jobs=2)
+    assert two.attempts == one.attempts and two.area_changes == one.area_changes
+    assert (two.ok, two.valid, two.area_in, two.area_read) == (one.ok, one.valid, one.area_in,
+                                                                one.area_read)
+    # exhaust: faces measured one by one (changed within tolerance); dn15: healed
+    assert (one.attempts[0]["area_changes"] > 0) == changed and len(one.attempts) == 2
+
+
+@needs_real
 def test_real_model_brep_round_trip_is_exact(tmp_path):
     shape = read_shape(REAL / "fcl_dn15_fig130.step")
     rt = write_checked(shape, tmp_path / "out.brep")

@@ -23,6 +23,7 @@ from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape
 
 from ._area import face_area
+from ._pool import pool
 from .io import faces_of
 
 #: Total area of the re-read file must match the shape in memory to this (relative).
@@ -102,23 +103,60 @@ def _failed_checks(shape: TopoDS_Shape, analyzer: BRepCheck_Analyzer) -> dict[in
     return out
 
 
-class _Reference:
-    """The shape in memory, measured once for all attempts."""
+def _screens_task(faces: list, lo: int = 0, hi: int | None = None) -> list[float]:
+    """:func:`_screen` of ``faces[lo:hi]`` (a pool task: ``faces`` is its context)."""
+    return [_screen(f) for f in faces[lo:hi]]
 
-    def __init__(self, shape: TopoDS_Shape, valid: bool | None = None):
+
+def _adaptive_task(faces: list, indices: list[int]) -> list:
+    """:func:`_adaptive` of the faces ``indices`` (a pool task)."""
+    return [_adaptive(faces[i]) for i in indices]
+
+
+class _Reference:
+    """The shape in memory, measured once for all attempts.
+
+    With ``workers`` (a :func:`._pool.pool` whose context is this shape's faces), its
+    screens are measured there while the file is written and read, and the changed
+    faces' adaptive areas beside those of the re-read faces (see :func:`_compare`).
+    """
+
+    def __init__(self, shape: TopoDS_Shape, valid: bool | None = None, workers=None,
+                 faces: list | None = None):
         self.shape = shape
-        self.faces = faces_of(shape)
-        self.screen = [_screen(f) for f in self.faces]
+        self.faces = faces_of(shape) if faces is None else faces
+        self.workers = workers
+        self._screen_job = None if workers is None else workers.submit(_screens_task)
+        self._screen: list[float] | None = None
         self.valid = bool(BRepCheck_Analyzer(shape).IsValid()) if valid is None else valid
         self._measured: dict[tuple[int, str], float] = {}
         self._centres: dict[int, tuple[float, float, float]] = {}
         self._band: dict[int, float] = {}
+
+    @property
+    def screen(self) -> list[float]:
+        if self._screen is None:
+            job, self._screen_job = self._screen_job, None
+            self._screen = job.result() if job is not None else _screens_task(self.faces)
+        return self._screen
 
     def adaptive(self, i: int) -> tuple[float, tuple[float, float, float]]:
         """Face ``i``'s adaptive area and centre (measured when a face changed)."""
         if i not in self._centres:
             self._measured[i, _GPROP], self._centres[i] = _adaptive(self.faces[i])
         return self._measured[i, _GPROP], self._centres[i]
+
+    def adaptive_later(self, indices: list[int]):
+        """Start measuring faces ``indices`` (in a worker when there is one); call the
+        returned function to wait for them."""
+        todo = [i for i in indices if i not in self._centres]
+        job = self.workers.submit(_adaptive_task, todo) if self.workers is not None and todo else None
+
+        def done() -> None:
+            if job is not None:
+                for i, (a, c) in zip(todo, job.result(), strict=True):
+                    self._measured[i, _GPROP], self._centres[i] = a, c
+        return done
 
     def measure(self, i: int, how: str) -> float:
         if how == _GPROP:
@@ -178,11 +216,31 @@ class _Outcome:
 
 
 def _compare(ref: _Reference, back: TopoDS_Shape, out: _Outcome) -> None:
-    """Fill ``out`` with how ``back`` (the re-read file) compares with ``ref``."""
+    """Fill ``out`` with how ``back`` (the re-read file) compares with ``ref``.
+
+    When ``ref`` has workers, the re-read faces are measured in two more forked
+    workers while this process checks ``back``'s validity.
+    """
+    faces = faces_of(back)
+    if ref.workers is None or len(faces) != len(ref.faces):
+        _compare_in(ref, back, faces, out, None)
+        return
+    with pool(2, faces, 2) as workers:
+        _compare_in(ref, back, faces, out, workers)
+
+
+def _split(n: int, parts: int = 2) -> list[tuple[int, int]]:
+    cut = [round(k * n / parts) for k in range(parts + 1)]
+    return list(zip(cut[:-1], cut[1:], strict=True))
+
+
+def _compare_in(ref: _Reference, back: TopoDS_Shape, faces: list, out: _Outcome,
+                workers) -> None:
+    jobs = [] if workers is None else [workers.submit(_screens_task, lo, hi)
+                                       for lo, hi in _split(len(faces))]
     analyzer = BRepCheck_Analyzer(back)
     out.valid = bool(analyzer.IsValid())
     out.checks = {} if out.valid else _failed_checks(back, analyzer)
-    faces = faces_of(back)
     out.faces_read = len(faces)
     if len(faces) != len(ref.faces):  # no face by face comparison: the totals
         from .pipeline import _same_area
@@ -192,15 +250,27 @@ def _compare(ref: _Reference, back: TopoDS_Shape, out: _Outcome) -> None:
         return
     same = 0.0  # faces the round trip kept (the same plain BRepGProp value on both sides)
     pairs: dict[int, list] = {}  # changed faces: [area in, area read, measure, band, moved]
-    for i, face in enumerate(faces):
-        a, b = ref.screen[i], _screen(face)
+    back_screen = [x for j in jobs for x in j.result()] if jobs else _screens_task(faces)
+    changed = []
+    for i, (a, b) in enumerate(zip(ref.screen, back_screen, strict=True)):
         if abs(b - a) <= _UNCHANGED_REL * max(abs(a), 1e-300):
             same += a
         else:
-            area, centre = _adaptive(faces[i])
-            a_ref, c_ref = ref.adaptive(i)
-            pairs[i] = [a_ref, area, _GPROP, max(ref.band(i), _band(faces[i])),
-                        math.dist(c_ref, centre)]
+            changed.append(i)
+    wait = ref.adaptive_later(changed)  # the reference's side in a worker, if any
+    if workers is not None and len(changed) > 1:
+        parts = [changed[lo:hi] for lo, hi in _split(len(changed))]
+        got = [workers.submit(_adaptive_task, part) for part in parts]
+        read = {i: r for part, j in zip(parts, got, strict=True)
+                for i, r in zip(part, j.result(), strict=True)}
+    else:
+        read = {i: _adaptive(faces[i]) for i in changed}
+    wait()
+    for i in changed:
+        area, centre = read[i]
+        a_ref, c_ref = ref.adaptive(i)
+        pairs[i] = [a_ref, area, _GPROP, max(ref.band(i), _band(faces[i])),
+                    math.dist(c_ref, centre)]
 
     def refine(i: int, force: bool = False) -> None:
         """Measure face ``i`` better while BRepGProp's drift could decide the outcome."""

@@ -53,7 +53,8 @@ from typing import Any
 from .._options import _file_mode
 from ..errors import require
 from .errors import BRepError
-from .io import _kind, read_shape, to_topods, write_shape
+from ._pool import pool
+from .io import _kind, faces_of, read_shape, to_topods, write_shape
 
 require("OCP", "cad")
 
@@ -233,7 +234,7 @@ def _result(path: Path, ref: _Reference, best: _Outcome, attempts: list[_Outcome
 
 
 def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
-                  heal: bool = True, valid: bool | None = None) -> RoundTrip:
+                  heal: bool = True, valid: bool | None = None, jobs: int = 1) -> RoundTrip:
     """Write ``shape`` to ``path``, re-read the file and compare; heal when they differ.
 
     Parameters
@@ -251,6 +252,9 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
     valid : bool, optional
         Whether ``reference`` passes ``BRepCheck_Analyzer``, when the caller knows it
         already (the pipeline's report says so); checked here otherwise.
+    jobs : int
+        With 2 or more, a forked worker measures ``reference`` while the file is
+        written and re-read (the result is the same).
 
     Returns
     -------
@@ -271,7 +275,16 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise BRepError(f"{path}: the directory {parent} does not exist")
-    ref = _Reference(to_topods(reference) if reference is not None else shape, valid)
+    ref_shape = to_topods(reference) if reference is not None else shape
+    ref_faces = faces_of(ref_shape)
+    # a worker measures the shape in memory while this process writes and re-reads
+    with pool(min(int(jobs), 2), ref_faces, 2) as workers:
+        ref = _Reference(ref_shape, valid, None if jobs <= 1 else workers, ref_faces)
+        return _write_checked(ref, shape, path, heal, t0)
+
+
+def _write_checked(ref: _Reference, shape: TopoDS_Shape, path: Path, heal: bool,
+                   t0: float) -> RoundTrip:
     attempts: list[_Outcome] = []
     try:
         try:

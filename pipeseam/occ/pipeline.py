@@ -260,13 +260,14 @@ def _retry_task(ctx, i: int):
     return polys, used, ev
 
 
-def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, tolerance,
-                  input_valid, blamed, areas, memo, refined, jobs=1):
+def _retry_failed(wr, shape, seams, roles, entries, mode, tolerance, input_valid, blamed,
+                  areas, memo, workers, started):
     """Faces whose write-back failed, or whose area changed (``blamed``): solve them again
     from another start (3/8 of a turn further round the loop, not chained to a
-    neighbour) and write all again; keep the new result if it is valid and more faces
-    are seamed with their area kept.  ``seams`` is updated in place then.  Returns the
-    write result kept and its area culprits."""
+    neighbour; :func:`_retry_task` in ``workers``, unless ``started`` has it already)
+    and write all again; keep the new result if it is valid and more faces are seamed
+    with their area kept.  ``seams`` is updated in place then.  Returns the write result
+    kept and its area culprits."""
     from .writeback import write_seams
 
     failed = {fr.index: fr.note for fr in wr.faces
@@ -277,16 +278,14 @@ def _retry_failed(wr, shape, seams, fms, roles, entries, method, next_id, mode, 
         return wr, blamed
     retry = dict(seams)
     redone = {}
-    ctx = (fms, roles, method, next_id, refined)
-    with pool(jobs, ctx, len(failed)) as workers:  # the faces side by side
-        futs = {i: workers.submit(_retry_task, i) for i in failed}
-        for i, why in failed.items():
-            got = futs[i].result()
-            if got is None:
-                continue
-            polys, used, ev = got
-            ev["retry"] = f"solved again from another start after: {why}"
-            retry[i], redone[i] = polys, (used, ev)
+    futs = {i: started[i] if i in started else workers.submit(_retry_task, i) for i in failed}
+    for i, why in failed.items():  # the faces side by side
+        got = futs[i].result()
+        if got is None:
+            continue
+        polys, used, ev = got
+        ev["retry"] = f"solved again from another start after: {why}"
+        retry[i], redone[i] = polys, (used, ev)
     def no_better(why: str = "no better"):
         for i, (_, ev) in redone.items():
             entries[i]["evidence"].setdefault("mesh", {})["retry"] = \
@@ -425,14 +424,22 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     if written:
         areas = AreaCheck(faces_of(shape), total)
         memo: dict = {}  # cut fits, shared by the write-backs below (one shape)
-        wr = write_seams(shape, written, mode=mode, tolerance=tolerance, input_valid=input_valid,
-                         area_check=areas, memo=memo)
-        area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
-        # one more round for the faces whose write failed or whose area changed: solved
-        # again from another start, all written at once; then what still fails is dropped
-        wr, blamed = _retry_failed(wr, shape, written, fms, roles, entries, method, next_id,
-                                   mode, tolerance, input_valid, blamed, areas, memo,
-                                   refined, jobs)
+        with pool(jobs, (fms, roles, method, next_id, refined), jobs) as workers:
+            started: dict = {}  # faces given up by the first write, solving again already
+
+            def start(faces: list[int]) -> None:
+                for i in faces:
+                    if i in written and roles[i].role == "pipe" and i not in started:
+                        started[i] = workers.submit(_retry_task, i)
+
+            wr = write_seams(shape, written, mode=mode, tolerance=tolerance,
+                             input_valid=input_valid, area_check=areas, memo=memo,
+                             on_excluded=start if jobs > 1 else None)
+            area_ok, blamed = areas.check(faces_of(wr.shape), wr.faces)
+            # one more round for the faces whose write failed or whose area changed: solved
+            # again from another start, all written at once; then what still fails is dropped
+            wr, blamed = _retry_failed(wr, shape, written, roles, entries, mode, tolerance,
+                                       input_valid, blamed, areas, memo, workers, started)
         seams.update(written)
         area_notes: dict[int, str] = {}
         for _ in range(2):  # faces whose area changed are kept unchanged, the rest written

@@ -341,6 +341,7 @@ def write_seams(
     input_valid: bool | None = None,
     area_check=None,
     memo: dict | None = None,
+    on_excluded=None,
 ) -> WriteResult:
     """Write solved seams into a shape as edges.
 
@@ -367,6 +368,10 @@ def write_seams(
     memo : dict, optional
         Cut fits and areas remembered across calls on the same ``shape`` (a retry that changes
         some seams fits only those again); default: across this call's attempts only.
+    on_excluded : callable, optional
+        Called with the indices of faces as soon as they are given up (kept unchanged)
+        in this call, while the others are still being written: the pipeline starts
+        solving them again from another start meanwhile.
 
     Returns
     -------
@@ -406,7 +411,16 @@ def write_seams(
                 continue
             return not trial[1] or bool(BRepCheck_Analyzer(trial[0]).IsValid())
 
+    told: set[int] = set()
+
+    def tell() -> None:
+        if on_excluded is not None and excluded - told:
+            new = sorted(excluded - told)
+            told.update(new)
+            on_excluded(new)
+
     for _ in range(3 * len(seams) + 4):
+        tell()
         try:
             built, failed = _attempt(shape, maps, seams, mode, tol, excluded, notes, areas,
                                      no_merge, iso_extra, memo, area_check)

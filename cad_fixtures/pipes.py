@@ -642,3 +642,87 @@ def angle_spread_deg(face, polyline: np.ndarray, axis_paths: list[np.ndarray]) -
         return _unwrapped_spread(np.array(uv)[:, _circumferential_parameter(face)])
     best = min(axis_paths, key=lambda a: float(cKDTree(a).query(pts)[0].mean()))
     return _unwrapped_spread(circumferential_angle(pts, best))
+
+
+# ------------------------------------------------ solid and hollow pipes (issue 12: hex)
+#: The pipe kinds of :func:`hex_pipe`: the rod's radius, the hollow version's outer and
+#: inner radii.
+HEX_KINDS: dict[str, tuple[float, float, float]] = {
+    "straight": (3.0, 4.0, 3.0),
+    "elbow": (3.0, 4.0, 3.0),
+    "line_arc_line": (3.0, 4.0, 3.0),
+    "spline_3d": (3.0, 4.0, 3.0),
+    "frenet_helix": (3.0, 3.5, 2.5),
+    "fused_bend": (3.0, 4.0, 3.0),
+}
+
+
+def _tube(r: float, ri: float | None, length: float, base, direction):
+    cq = _cq()
+    c = cq.Solid.makeCylinder(r, length, base, direction)
+    if ri is not None:
+        c = c.cut(cq.Solid.makeCylinder(ri, length, base, direction))
+    return c
+
+
+def hex_pipe(kind: str, hollow: bool = False) -> Fixture:
+    """A solid rod (``hollow=False``) or a hollow pipe of one of :data:`HEX_KINDS`.
+
+    straight: along z, 20 long; elbow: a quarter arc (R 10) alone; line_arc_line: line
+    (12) - quarter arc (R 10) - line (12), one sweep; spline_3d: the path of
+    :func:`rmf_sweep_circle_3d_spline` scaled by 0.6; frenet_helix: :func:`frenet_helix_sweep`
+    but one turn (pitch 20, radius 12); fused_bend: cylinder - torus section - cylinder
+    built apart and fused (as :func:`fused_bend`, shorter).  The hollow versions have the
+    inner radius of :data:`HEX_KINDS` and planar annular ends.
+    """
+    cq = _cq()
+    rod, r_out, r_in = HEX_KINDS[kind]
+    r, ri = (r_out, r_in) if hollow else (rod, None)
+    name = f"{kind}_{'hollow' if hollow else 'rod'}"
+
+    def sweep(path, frenet=False):
+        inner = [_circle_at_start(path, ri)] if ri is not None else None
+        return _sweep(_circle_at_start(path, r), path, frenet=frenet, inner=inner)
+
+    if kind == "straight":
+        shape = _tube(r, ri, 20.0, cq.Vector(0, 0, 0), cq.Vector(0, 0, 1))
+        axis = np.c_[np.zeros(20), np.zeros(20), np.linspace(0, 20, 20)]
+    elif kind == "elbow":
+        e = cq.Edge.makeTangentArc(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), cq.Vector(10, 0, 10))
+        shape, axis = sweep(cq.Wire.assembleEdges([e])), _sample([e], 60)
+    elif kind == "line_arc_line":
+        edges = _line_arc_line_edges(12.0, 10.0, 12.0)
+        shape, axis = sweep(cq.Wire.assembleEdges(edges)), _sample(edges, 60)
+    elif kind == "spline_3d":
+        pts = [(0, 0, 0), (15, 5, 10), (25, 20, 15), (30, 35, 30), (20, 45, 45)]
+        e = cq.Edge.makeSpline([cq.Vector(*(0.6 * np.array(p))) for p in pts])
+        shape, axis = sweep(cq.Wire.assembleEdges([e])), _sample([e], 200)
+    elif kind == "frenet_helix":
+        path = cq.Wire.makeHelix(20.0, 20.0, 12.0)
+        shape = sweep(path, frenet=True)
+        t = np.linspace(0.0, 2 * math.pi, 300)
+        axis = np.c_[12.0 * np.cos(t), 12.0 * np.sin(t), 20.0 * t / (2 * math.pi)]
+    elif kind == "fused_bend":
+        bend, l1, l2 = 10.0, 12.0, 12.0
+        c1 = _tube(r, ri, l1, cq.Vector(0, 0, -l1), cq.Vector(0, 0, 1))
+        c1 = c1.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), 37.0)
+        prof = [cq.Wire.makeCircle(rr, cq.Vector(0, 0, 0), cq.Vector(0, 0, 1))
+                .rotate(cq.Vector(0, 0, 0), cq.Vector(0, 0, 1), 71.0)
+                for rr in ([r, ri] if ri is not None else [r])]
+        elbow = cq.Solid.revolve(prof[0], prof[1:], 90.0, cq.Vector(bend, 0, 0),
+                                 cq.Vector(bend, 1, 0))
+        c2 = _tube(r, ri, l2, cq.Vector(bend, 0, bend), cq.Vector(1, 0, 0))
+        c2 = c2.rotate(cq.Vector(bend, 0, bend), cq.Vector(bend + 1, 0, bend), 140.0)
+        shape = c1.fuse(elbow).fuse(c2).clean()
+        t = np.linspace(0, math.pi / 2, 60)
+        axis = np.vstack([np.c_[np.zeros(20), np.zeros(20), np.linspace(-l1, 0, 20)][:-1],
+                          np.c_[bend - bend * np.cos(t), np.zeros_like(t), bend * np.sin(t)],
+                          np.c_[np.linspace(bend, bend + l2, 20), np.zeros(20),
+                                np.full(20, bend)][1:]])
+    else:  # pragma: no cover - HEX_KINDS are the keys
+        raise KeyError(kind)
+    shape = getattr(shape, "wrapped", shape)
+    return Fixture(name, shape, axis, r,
+                   f"{'hollow pipe' if hollow else 'solid rod'} ({kind}), r {r:g}"
+                   + (f" / {ri:g}" if hollow else ""),
+                   meta={"inner_radius": ri, "kind": kind, "hollow": hollow})

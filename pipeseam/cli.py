@@ -88,6 +88,15 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--min-around", type=float, default=8, metavar="N",
                    help="fewest elements around a pipe face (default 8): used where the "
                         "size gives fewer, and the report says so")
+    m.add_argument("--volume", action="store_true",
+                   help="also mesh the solids: hexahedra on pipe-like solids (hollow pipes "
+                        "in layers, rods as O-grids), tetrahedra on the others")
+    m.add_argument("--layers", type=_options.cli_number("layers", _options.count),
+                   default=None, metavar="N",
+                   help="with --volume: elements through a hollow pipe's wall (default from "
+                        "the size, at least 2)")
+    m.add_argument("--only-hex", action="store_true",
+                   help="with --volume: leave the solids that are not pipe-like unmeshed")
     m.add_argument("--report", help="write the JSON mesh report here")
     m.add_argument("--png", help="write a picture of the mesh here")
     _parallel_options(m)
@@ -122,6 +131,10 @@ def _batch_command(args) -> int:
             print(f"pipeseam: error: --{flag} names one file: a batch writes a report per "
                   "input into the output folder", file=sys.stderr)
             return EXIT_BAD_INPUT
+    if args.command == "mesh" and (args.volume or args.only_hex or args.layers is not None):
+        print("pipeseam: error: --volume, --layers and --only-hex mesh one input (not a "
+              "batch)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.command == "seam":
         options = {"mode": args.mode, "method": args.method, "tolerance": args.tolerance,
                    "linear_deflection": args.linear_deflection,
@@ -347,7 +360,8 @@ def _mesh_command(args) -> int:
         from .meshing import mesh_file, summary_line
 
         report = mesh_file(args.input, args.output, args.report, size=args.size, png=args.png,
-                           min_around=args.min_around)
+                           min_around=args.min_around, volume=args.volume,
+                           layers=args.layers, only_hex=args.only_hex)
     except (MissingDependencyError, PipeseamError, OSError) as exc:  # BRepError included
         print(f"pipeseam: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT

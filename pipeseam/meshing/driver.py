@@ -735,7 +735,8 @@ def check_min_around(value: Any) -> int:
 def mesh_file(input_path: str | Path, output_path: str | Path,
               report_path: str | Path | None = None, *, size: float | None = None,
               png: str | Path | None = None, png_size: tuple[int, int] = (1000, 800),
-              min_around: int = DEFAULT_MIN_AROUND) -> dict:
+              min_around: int = DEFAULT_MIN_AROUND, volume: bool = False,
+              layers: int | None = None, only_hex: bool = False) -> dict:
     """Read a model, seam and mesh it, write the mesh (and report, picture); the code
     path of ``pipeseam mesh``.
 
@@ -764,7 +765,12 @@ def mesh_file(input_path: str | Path, output_path: str | Path,
     _options.check_outputs([input_path], [("output", output_path), ("report", report_path),
                                            ("picture", png)], make_folders=("output",))
     min_around = check_min_around(min_around)
-    res = mesh(read_shape(input_path), size=size, output=output_path, min_around=min_around)
+    if volume:
+        from pipeseam.meshing.hex import check_layers
+
+        layers = check_layers(layers)
+    res = mesh(read_shape(input_path), size=size, output=output_path, min_around=min_around,
+               volume=volume, layers=layers, only_hex=only_hex)
     report = {"input": str(input_path), **res.report, "output": str(output_path),
               "seams": {"valid": res.seam_report["valid"], "note": res.seam_report["note"],
                         "faces": [{k: f[k] for k in ("index", "role", "method", "note",
@@ -794,4 +800,8 @@ def _title(report: dict) -> str:
 def summary_line(report: dict) -> str:
     """The summary ``pipeseam mesh`` prints on stderr: one line, then one per note."""
     line = f"pipeseam: {_title(report)}, conforming: {report['conforming']} -> {report['output']}"
+    if report.get("volume") is not None:
+        from pipeseam.meshing.hex import volume_line
+
+        line += "\n" + volume_line(report["volume"])
     return "\n".join([line] + [f"pipeseam: note: {n}" for n in report.get("notes", [])])

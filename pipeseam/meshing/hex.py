@@ -386,6 +386,9 @@ def _order(sols: list[_Solid]) -> list[_Solid]:
 
 
 def _solid_summary(types: dict[int, int], q: np.ndarray) -> dict:
+    """Element counts by type, the hexahedron share and gmsh ``minSJ`` statistics (1 for
+    every linear tetrahedron: gmsh's measure is the Jacobian's variation over the
+    element, see also ``min_sicn`` per solid)."""
     n = sum(types.values())
     return {"elements": n, **{ELEMENT_NAMES.get(t, str(t)): c for t, c in sorted(types.items())},
             "hex_share": round(types.get(_HEX, 0) / n, 4) if n else None,
@@ -486,12 +489,13 @@ def _collect(gmsh, sols: list[_Solid], hex_tags: set[int], cad_volume: dict, onl
         present = gmsh.model.getEntities(3)
         types, etags, enodes = ((gmsh.model.mesh.getElements(3, s.tag))
                                 if (3, s.tag) in present else ([], [], []))
-        counts, qs = {}, []
+        counts, qs, qi = {}, [], []
         for t, et, en in zip(types, etags, enodes, strict=True):
             t = int(t)
             k = gmsh.model.mesh.getElementProperties(t)[3]
             conn = row[np.asarray(en, dtype=np.int64)].reshape(-1, k)
             q = np.asarray(gmsh.model.mesh.getElementQualities(list(et), "minSJ"))
+            qi.append(np.asarray(gmsh.model.mesh.getElementQualities(list(et), "minSICN")))
             elements.setdefault(t, []).append(conn)
             solid_of.setdefault(t, []).append(np.full(len(conn), s.tag))
             quality.setdefault(t, []).append(q)
@@ -507,7 +511,8 @@ def _collect(gmsh, sols: list[_Solid], hex_tags: set[int], cad_volume: dict, onl
         else:
             kind = f"tetrahedra: {s.reason}"
         e = {"volume": s.tag, "kind": kind, "hex": s.tag in hex_tags,
-             "cad_volume": round(cad_volume[s.tag], 9), **_solid_summary(counts, q_all)}
+             "cad_volume": round(cad_volume[s.tag], 9), **_solid_summary(counts, q_all),
+             "min_sicn": mq.quality_stats(np.concatenate(qi) if qi else np.zeros(0))}
         if s.tag in hex_tags:
             h = row[np.asarray(gmsh.model.mesh.getElements(3, s.tag)[2][0],
                                dtype=np.int64)].reshape(-1, 8)
@@ -527,9 +532,11 @@ def _collect(gmsh, sols: list[_Solid], hex_tags: set[int], cad_volume: dict, onl
         notes.append(f"solid(s) {tets_near_caps} (tetrahedra) share an end face with a hex "
                      "solid: not conforming there (the hexahedra do not use the end face's "
                      "surface mesh)")
-    if any(s.tag not in hex_tags for s in sols) and not only_hex:
-        notes.append("tetrahedral solids are conforming with the hex solids through shared "
-                     "pipe walls only (pyramids on quadrangles)")
+    walls = {t for s in sols if s.tag in hex_tags for w in s.wall_surfaces for t in w}
+    touching = [s.tag for s in sols if s.tag not in hex_tags and walls & set(s.surfaces)]
+    if touching and not only_hex:
+        notes.append(f"solid(s) {touching} (tetrahedra) share pipe walls with hex solids: "
+                     "conforming there (pyramids on the wall quadrangles)")
     report = {"solids": entries, "overall": _solid_summary(types, q_all),
               "hex": {"solids": sorted(hex_tags), **_solid_summary(
                   {_HEX: len(hex_q)} if len(hex_q) else {}, hex_q)},
@@ -550,3 +557,13 @@ def _tets_on_caps(sols: list[_Solid], hex_tags: set[int], only_hex: bool) -> lis
 def expected_cross_section_error(n_around: int) -> float:
     """Relative area lost by an inscribed polygon of ``n_around`` sides (for checks)."""
     return 1.0 - math.sin(2 * math.pi / n_around) * n_around / (2 * math.pi)
+
+
+def volume_line(vol: dict) -> str:
+    """One line of ``pipeseam mesh --volume``'s summary: the volume mesh overall."""
+    o, hx = vol["overall"], vol["hex"]
+    q = o["min_sj"]
+    share = f"{100 * o['hex_share']:.0f}%" if o["hex_share"] is not None else "-"
+    qs = (f", minSJ min {q['min']:.2f} mean {q['mean']:.2f}" if q["min"] is not None else "")
+    return (f"pipeseam: volume: {o['elements']} elements, {share} hexahedra{qs}; "
+            f"{len(hx['solids'])} of {len(vol['solids'])} solid(s) hex")

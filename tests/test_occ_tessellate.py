@@ -449,3 +449,25 @@ def test_missing_ocp_is_reported(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=root, timeout=60)
     assert "missing:" in out.stdout and "pipeseam[cad]" in out.stdout, out.stderr
+
+
+def test_faces_meshed_in_workers_are_the_same():
+    """``jobs=2`` reads the faces' triangulations in forked workers: the same meshes,
+    loops and model-wide node ids as in one process (a 298-face SolidWorks model)."""
+    from pathlib import Path
+
+    from pipeseam.occ import read_shape
+
+    path = Path(__file__).parent / "data" / "real" / "fcl_pneumatic_cyl_ptr32_25.step"
+    if not path.exists():
+        pytest.skip("tests/data/real/ holds no models")
+    shape = read_shape(path)
+    one = tessellate(shape, None, 0.3)
+    two = tessellate(shape, None, 0.3, jobs=2)
+    assert len(one) == len(two) == 298
+    for a, b in zip(one, two, strict=True):
+        assert b.face.IsSame(a.face) and b.error == a.error
+        assert np.array_equal(a.node_global, b.node_global) and np.array_equal(a.faces, b.faces)
+        assert [lp.edges for lp in a.loops] == [lp.edges for lp in b.loops]
+    shared = np.concatenate([fm.node_global for fm in one])
+    assert len(np.unique(shared)) < len(shared)  # nodes on shared edges have one id

@@ -376,7 +376,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     t0 = time.perf_counter()
     report_progress("tessellate", 0, 1)
     ang = DEFAULT_ANGULAR_DEFLECTION if angular_deflection is None else angular_deflection
-    fms = tessellate(shape, linear_deflection, ang)
+    fms = tessellate(shape, linear_deflection, ang, jobs=jobs)
     roles = _classify(fms, model_size(shape), jobs)
     report_progress("tessellate", 1, 1)
     t_tess = time.perf_counter() - t0

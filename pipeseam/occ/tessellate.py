@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import require
 from .errors import BRepError
+from ._pool import pool
 from .io import faces_of, to_topods
 
 require("OCP", "cad")
@@ -308,11 +309,44 @@ def _label_loop(cyc: list[int], labels: dict, starts: dict[int, set[int]]) -> Lo
 
 
 def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
+    fm, keys = _mesh_face_local(index, face, edge_map, vert_map)
+    return _with_ids(fm, keys, gids)
+
+
+def _with_ids(fm: FaceMesh, keys: np.ndarray, gids: _GlobalIds) -> FaceMesh:
+    """``fm`` with its model-wide node ids (``keys``: see :func:`_mesh_face_local`)."""
+    if not fm.is_empty:
+        fm.node_global = np.array([gids.get(tuple(k)) for k in keys.tolist()], dtype=np.int64)
+    return fm
+
+
+#: Node key kinds (first column of :func:`_mesh_face_local`'s keys).
+_ON_VERTEX, _ON_EDGE, _INTERIOR = 0, 1, 2
+
+
+def _global_ids(keys: list[np.ndarray]) -> list[np.ndarray]:
+    """Model-wide node ids from every face's node keys, numbered in order of first
+    appearance (face by face, node by node: what :class:`_GlobalIds` gives)."""
+    if not keys or sum(len(k) for k in keys) == 0:
+        return [np.zeros(0, dtype=np.int64) for _ in keys]
+    allk = np.vstack([k.reshape(-1, 3) for k in keys]).astype(np.int64) + [0, 1, 1]
+    code = (allk[:, 0] << 60) | (allk[:, 1] << 30) | allk[:, 2]
+    _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    ids = rank[inverse.reshape(-1)]
+    return np.split(ids, np.cumsum([len(k) for k in keys])[:-1])
+
+
+def _mesh_face_local(index, face, edge_map, vert_map) -> tuple[FaceMesh, list]:
+    """The welded mesh of one face and its nodes' keys, without model-wide ids (so
+    faces can be meshed in any order, in any process)."""
     stype = surface_type_name(face)
     loc = TopLoc_Location()
     tri = BRep_Tool.Triangulation_s(face, loc)
     if tri is None or tri.NbTriangles() == 0:
-        return _empty(index, face, stype, "the face could not be triangulated by BRepMesh")
+        return _empty(index, face, stype, "the face could not be triangulated by BRepMesh"), \
+            np.zeros((0, 3), dtype=np.int64)
     trsf = loc.Transformation()
     n = tri.NbNodes()
     pts = np.empty((n, 3))
@@ -380,7 +414,8 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
     keep = (tw[:, 0] != tw[:, 1]) & (tw[:, 1] != tw[:, 2]) & (tw[:, 2] != tw[:, 0])
     tw = tw[keep]
     if len(tw) == 0:
-        return _empty(index, face, stype, "the triangulation is degenerate after welding")
+        return _empty(index, face, stype, "the triangulation is degenerate after welding"), \
+            np.zeros((0, 3), dtype=np.int64)
     used = np.unique(tw)
     new = -np.ones(n, dtype=np.int64)
     new[used] = np.arange(len(used))
@@ -393,7 +428,8 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
     # labels of boundary mesh edges by B-rep edge; global ids
     labels: dict[tuple[int, int], int] = {}
     starts: dict[int, set[int]] = {}
-    keys: list[tuple | None] = [None] * len(used)
+    # each node's key: (_ON_VERTEX, vertex), (_ON_EDGE, edge, position), or interior
+    keys = np.c_[np.full(len(used), _INTERIOR), np.full(len(used), index), np.arange(len(used))]
     for eidx, lst in uses.items():
         for orient, nodes, edge in lst:
             w = welded(nodes)
@@ -408,14 +444,9 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
                 if node < 0:
                     continue
                 if pos == 0 or pos == len(w) - 1:
-                    keys[node] = ("v", ends[0 if pos == 0 else 1])
-                elif keys[node] is None or keys[node][0] != "v":
-                    keys[node] = ("e", eidx, pos)
-    node_global = np.array(
-        [gids.get(k if k is not None else ("f", index, i)) for i, k in enumerate(keys)],
-        dtype=np.int64,
-    )
-
+                    keys[node] = (_ON_VERTEX, ends[0 if pos == 0 else 1], 0)
+                elif keys[node, 0] != _ON_VERTEX:
+                    keys[node] = (_ON_EDGE, eidx, pos)
     cycles, n_nonmanifold, n_open = _chain_loops(tw, labels)
     if n_nonmanifold:
         warnings.append(f"{n_nonmanifold} non-manifold mesh edges")
@@ -435,11 +466,11 @@ def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
         uv=uvw,
         loops=loops,
         native_seam_edges=seams,
-        node_global=node_global,
+        node_global=np.zeros(0, dtype=np.int64),
         seam_nodes=seam_nodes,
         reversed=rev,
         warnings=warnings,
-    )
+    ), keys
 
 
 def _edge_vertices(edge, vert_map, p_first: np.ndarray, p_last: np.ndarray) -> tuple[int, int]:
@@ -459,6 +490,7 @@ def tessellate(
     shape,
     linear_deflection: float | None = None,
     angular_deflection: float = 0.3,
+    jobs: int = 1,
 ) -> list[FaceMesh]:
     """Mesh every face of ``shape`` and return the welded face meshes.
 
@@ -472,6 +504,8 @@ def tessellate(
         bounding-box diagonal (:func:`part_size`).
     angular_deflection : float
         Angular tolerance in radians (0.3 gives about 21 segments per circle).
+    jobs : int
+        Processes that read the faces' triangulations (forked; the same result).
 
     Returns
     -------
@@ -503,11 +537,37 @@ def tessellate(
     TopExp.MapShapes_s(shape, TopAbs_EDGE, edge_map)
     vert_map = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, TopAbs_VERTEX, vert_map)
-    gids = _GlobalIds()
+    n = len(faces)
+    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] \
+        if jobs > 1 and n >= 64 else [(0, n)]
+    # the faces' meshes in slices side by side (forked workers: the triangulations are
+    # in their memory), their model-wide node ids here, in face order
+    with pool(jobs, (faces, edge_map, vert_map, len(chunks) > 1), len(chunks)) as workers:
+        futs = [workers.submit(_mesh_slice, lo, hi) for lo, hi in chunks]
+        local = [r for f in futs for r in f.result()]
+    ids = _global_ids([keys if not fm.is_empty else keys[:0] for fm, keys in local])
     out = []
-    for i, face in enumerate(faces):
+    for face, (fm, _), node_global in zip(faces, local, ids, strict=True):
+        fm.face = face
+        if not fm.is_empty:
+            fm.node_global = node_global
+        out.append(fm)
+    return out
+
+
+def _mesh_slice(ctx, lo: int, hi: int) -> list[tuple[FaceMesh, list]]:
+    """:func:`_mesh_face_local` of faces ``lo:hi`` (a pool task; in a worker the
+    OCCT face is left out of the result, the caller has it)."""
+    faces, edge_map, vert_map, forked = ctx
+    out = []
+    for i in range(lo, hi):
+        face = faces[i]
         try:
-            out.append(_mesh_face(i, face, edge_map, vert_map, gids))
+            fm, keys = _mesh_face_local(i, face, edge_map, vert_map)
         except Exception as exc:  # OCCT failures on odd faces: keep the face, say why
-            out.append(_empty(i, face, surface_type_name(face), f"tessellation failed: {exc}"))
+            fm = _empty(i, face, surface_type_name(face), f"tessellation failed: {exc}")
+            keys = np.zeros((0, 3), dtype=np.int64)
+        if forked:
+            fm.face = None
+        out.append((fm, keys))
     return out

@@ -1,8 +1,8 @@
 """A process pool for the pipeline's independent solves (``jobs``), or none.
 
 The face meshes hold OCCT objects, which cannot be pickled: the workers are forked
-after the parent has set the context (:func:`pool`), so they see it as it is; only
-plain results (arrays, dicts) travel back.  With ``jobs == 1``, where ``fork`` is not
+with the context as their initializer's argument (``fork`` hands it over in memory),
+so they see it as it is; only plain results (arrays, dicts) travel back.  With ``jobs == 1``, where ``fork`` is not
 available (Windows) or inside a daemonic process (a Dask worker, a pool's own worker),
 tasks run in this process, one after the other, through the same interface.
 
@@ -20,9 +20,9 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
-__all__ = ["pool"]
+__all__ = ["background", "pool"]
 
-_CONTEXT: Any = None  # what the forked workers see (set before they are forked)
+_CONTEXT: Any = None  # what a forked worker sees (set by its initializer)
 
 
 def _can_fork() -> bool:
@@ -34,9 +34,12 @@ def _call(fn: Callable, args: tuple) -> Any:
     return fn(_CONTEXT, *args)
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them (an interrupt pending in the
-    parent when it forks must not kill a worker half-way)."""
+def _start_worker(context: Any) -> None:
+    """A worker's context (handed over by ``fork``, never pickled); workers leave Ctrl-C
+    to the parent, which stops them (an interrupt pending in the parent when it forks
+    must not kill a worker half-way)."""
+    global _CONTEXT
+    _CONTEXT = context
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -68,17 +71,9 @@ class _Forked:
 
 
 @contextlib.contextmanager
-def pool(jobs: int, context: Any, tasks: int) -> Iterator[_Inline | _Forked]:
-    """A pool whose tasks ``fn(context, *args)`` see ``context``; at most ``jobs``
-    processes, no more than ``tasks``; in this process when that is one."""
-    global _CONTEXT
-    n = min(int(jobs), int(tasks))
-    if n <= 1 or not _can_fork():
-        yield _Inline(context)
-        return
-    _CONTEXT = context
+def _forked(n: int, context: Any) -> Iterator[_Forked]:
     executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
-                                   initializer=_ignore_interrupts)
+                                   initializer=_start_worker, initargs=(context,))
     try:
         yield _Forked(executor)
     except BaseException:  # an error or Ctrl-C: stop the workers now, not after their tasks
@@ -88,5 +83,46 @@ def pool(jobs: int, context: Any, tasks: int) -> Iterator[_Inline | _Forked]:
         raise
     else:
         executor.shutdown(wait=True)
-    finally:
-        _CONTEXT = None
+
+
+@contextlib.contextmanager
+def pool(jobs: int, context: Any, tasks: int) -> Iterator[_Inline | _Forked]:
+    """A pool whose tasks ``fn(context, *args)`` see ``context``; at most ``jobs``
+    processes, no more than ``tasks``; in this process when that is one."""
+    n = min(int(jobs), int(tasks))
+    if n <= 1 or not _can_fork():
+        yield _Inline(context)
+        return
+    with _forked(n, context) as workers:
+        yield workers
+
+
+class _Later:
+    """A task run in this process when its result is asked for."""
+
+    def __init__(self, fn: Callable, context: Any, args: tuple):
+        self._call = (fn, context, args)
+        self._done: tuple | None = None
+
+    def result(self) -> Any:
+        if self._done is None:
+            fn, context, args = self._call
+            try:
+                self._done = (fn(context, *args), None)
+            except Exception as exc:  # noqa: BLE001 - raised again below, every time
+                self._done = (None, exc)
+        value, exc = self._done
+        if exc is not None:
+            raise exc
+        return value
+
+
+@contextlib.contextmanager
+def background(jobs: int, context: Any, fn: Callable, *args) -> Iterator[Future | _Later]:
+    """``fn(context, *args)`` in one forked worker while this process goes on (``jobs``
+    of 2 or more); otherwise here, when its ``result()`` is first asked for."""
+    if int(jobs) <= 1 or not _can_fork():
+        yield _Later(fn, context, args)
+        return
+    with _forked(1, context) as worker:
+        yield worker.submit(fn, *args)

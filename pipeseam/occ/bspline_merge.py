@@ -54,6 +54,7 @@ the input shape is otherwise not modified and stays valid.  The result's
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -903,7 +904,7 @@ def _apply(shape, faces, built: list[_Built]):
 
 # ----------------------------------------------------------------------------- entry
 def merge_bspline_strips(shape: TopoDS_Shape, tol: float | None = None,
-                         input_valid: bool | None = None) -> StripMerge:
+                         input_valid: bool | Callable[[], bool] | None = None) -> StripMerge:
     """Merge the strips of B-spline faces that together form a closed tube into one
     periodic face each (see the module docstring).
 
@@ -915,7 +916,7 @@ def merge_bspline_strips(shape: TopoDS_Shape, tol: float | None = None,
         Geometric tolerance of "the surfaces join exactly": pole rows along shared
         edges and the pointwise check.  Default: 1e-7 of the model's bounding-box
         diagonal.
-    input_valid : bool, optional
+    input_valid : bool or callable, optional
         Whether ``shape`` passes ``BRepCheck_Analyzer`` (checked here only when the
         result does not and this is not given).
 
@@ -975,6 +976,8 @@ def merge_bspline_strips(shape: TopoDS_Shape, tol: float | None = None,
     if res is not None and not _valid(res[0]):
         if input_valid is None:
             input_valid = _valid(shape)
+        elif callable(input_valid):
+            input_valid = bool(input_valid())
         if input_valid:
             res = None
     if res is None:

@@ -17,7 +17,7 @@ import numpy as np
 from .._blas import one_blas_thread
 from ..errors import MeshError, SeamError, require
 from ._area import AreaCheck
-from ._pool import pool
+from ._pool import background, pool
 from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
@@ -103,6 +103,10 @@ def _same_area(a: object, b: object, rel: float = 1e-6,
 
 def _is_valid(shape) -> bool:
     return bool(BRepCheck_Analyzer(shape).IsValid())
+
+
+def _is_valid_task(shape) -> bool:
+    return _is_valid(shape)
 
 
 def _start_vertex(fm: FaceMesh, loop: int, fraction: float = 0.25) -> int:
@@ -345,10 +349,12 @@ def run_pipeline(
     if len(faces_of(shape)) == 0:
         raise BRepError("the shape has no faces")
     t0 = time.perf_counter()
-    input_valid = _is_valid(shape)
-    total = _area(shape, exact=False)
-    merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b, scale=total)[0],
-                                 input_valid)
+    # the input's BRepCheck in a worker while this process measures and merges
+    with background(jobs, shape, _is_valid_task) as checked:
+        total = _area(shape, exact=False)
+        merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b, scale=total)[0],
+                                     checked.result)
+        input_valid = bool(checked.result())
     t_merge = time.perf_counter() - t0
     if faces is not None:
         faces = sorted({merge.region_of[int(i)] for i in faces})

@@ -18,6 +18,7 @@ one direction.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..errors import require
@@ -130,19 +131,20 @@ def _add_shared_edges(keep: TopTools_MapOfShape, faces: list) -> None:
 
 
 def merge_split_surfaces(shape: TopoDS_Shape, area_check=None,
-                         input_valid: bool | None = None) -> Merge:
+                         input_valid: bool | Callable[[], bool] | None = None) -> Merge:
     """Merge the faces of ``shape`` that lie on one non-planar surface, then the B-spline
     strips that are exact segments of one periodic surface
     (:func:`pipeseam.occ.bspline_merge.merge_bspline_strips`: each half of a swept tube
     on its own B-spline surface, as other CAD systems write them).
 
-    Parameters and result: as :func:`merge_same_surface`.
+    Parameters and result: as :func:`merge_same_surface`; ``input_valid`` may also be a
+    function that tells it (asked only when a merge needs it).
     """
     from .bspline_merge import merge_bspline_strips
 
     m = merge_same_surface(shape, area_check, input_valid)
     try:
-        b = merge_bspline_strips(m.shape, input_valid=input_valid if not m.merged else None)
+        b = merge_bspline_strips(m.shape, input_valid=None if m.merged else input_valid)
     except Exception:  # noqa: BLE001 - an OCCT failure there must not lose the model
         return m
     if all(len(x) <= 1 for x in b.members):
@@ -155,7 +157,7 @@ def merge_split_surfaces(shape: TopoDS_Shape, area_check=None,
 
 
 def merge_same_surface(shape: TopoDS_Shape, area_check=None,
-                       input_valid: bool | None = None) -> Merge:
+                       input_valid: bool | Callable[[], bool] | None = None) -> Merge:
     """Merge the faces of ``shape`` that lie on one non-planar surface.
 
     Parameters
@@ -167,8 +169,9 @@ def merge_same_surface(shape: TopoDS_Shape, area_check=None,
         with the merged input faces and the faces they became; the merge is refused
         (the input returned) when it is False, or when the merged shape is invalid
         while the input is valid.
-    input_valid : bool, optional
-        Whether ``shape`` passes ``BRepCheck_Analyzer`` (checked here when not given).
+    input_valid : bool or callable, optional
+        Whether ``shape`` passes ``BRepCheck_Analyzer`` (or a function that tells it;
+        checked here when not given).
 
     Returns
     -------
@@ -213,6 +216,8 @@ def merge_same_surface(shape: TopoDS_Shape, area_check=None,
             _add_shared_edges(keep, [before.FindKey(i + 1) for i in m])
     if input_valid is None:
         input_valid = bool(BRepCheck_Analyzer(shape).IsValid())
+    elif callable(input_valid):
+        input_valid = bool(input_valid())
     if input_valid and not BRepCheck_Analyzer(merged).IsValid():
         return _identity(shape, n, "merging faces on one surface gave an invalid shape")
     joined = [k for k, m in enumerate(members) if len(m) > 1]

@@ -52,8 +52,8 @@ from typing import Any
 
 from .._options import _file_mode
 from ..errors import require
-from .errors import BRepError
 from ._pool import pool
+from .errors import BRepError
 from .io import _kind, faces_of, read_shape, to_topods, write_shape
 
 require("OCP", "cad")

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import require
-from .errors import BRepError
 from ._pool import pool
+from .errors import BRepError
 from .io import faces_of, to_topods
 
 require("OCP", "cad")

@@ -9,7 +9,8 @@ and every dimension of it:
   no part of the pipe near another);
 * ``helix_sweep`` -- a circle swept along 0.5-1.5 turns of a random helix, Frenet or
   corrected-Frenet frame, left or right handed;
-* ``ellipse_sweep`` -- an ellipse (semi-axes ratio 0.5-0.9) along a random spline;
+* ``ellipse_sweep`` -- an ellipse (semi-axes ratio 0.5-0.9) along a random spline, carried
+  by a rotation-minimising frame (the frame the theta spread is measured in);
 * ``varying_radius`` -- a circle swept along a random spline and scaled along it by
   a law interpolating 3-5 random radii (``BRepOffsetAPI_MakePipeShell.SetLaw``): the
   circles stay centred on the known path (a loft through circles would not: its centre
@@ -199,6 +200,27 @@ def _sweep(profile, path, inner=(), frenet: bool = False):
     return cq.Solid.sweep(profile, list(inner), path, makeSolid=True, isFrenet=frenet)
 
 
+def _sweep_untwisted(profile, path):
+    """``profile`` swept along ``path`` by a rotation-minimising frame
+    (``BRepOffsetAPI_MakePipeShell.SetDiscreteMode``: ``GeomFill_DiscreteTrihedron``).
+
+    For a section that is not a circle the frame shows in the shape: CadQuery's default
+    (corrected Frenet) turns the section about the path where the path's curvature
+    nearly vanishes, e.g. by 8 degrees within the first radius of a spline
+    (seed 635), and no line on such a duct keeps its angle about the path's
+    rotation-minimising frame, the frame the theta spread is measured in.
+    """
+    from OCP.BRepOffsetAPI import BRepOffsetAPI_MakePipeShell
+
+    ps = BRepOffsetAPI_MakePipeShell(path.wrapped)
+    ps.SetDiscreteMode()
+    ps.Add(profile.wrapped, False, False)
+    ps.Build()
+    if not ps.IsDone() or not ps.MakeSolid():
+        raise _Redraw("the untwisted sweep failed")
+    return _cq().Solid(ps.Shape())
+
+
 def _turned(solid, origin, direction, degrees: float):
     """``solid`` turned about the axis through ``origin`` along ``direction``."""
     o = np.asarray(origin, float)
@@ -269,7 +291,7 @@ def _ellipse_sweep(rng) -> tuple:
     t0 = np.array([path.tangentAt(0.0).x, path.tangentAt(0.0).y, path.tangentAt(0.0).z])
     xdir = _perpendicular(rng, _unit(t0))
     ell = cq.Wire.makeEllipse(a, b, path.startPoint(), _v(t0), _v(xdir))
-    solid = _sweep(ell, path)
+    solid = _sweep_untwisted(ell, path)
     params = {"semi_axes": (a, b), "points": pts.round(4).tolist()}
     return solid, [axis], a, params, f"ellipse ({a:.2f} x {b:.2f}) swept along a spline"
 

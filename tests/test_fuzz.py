@@ -24,29 +24,37 @@ SEEDS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 2
          23, 24, 25, 26, 27, 28, 29, 31, 32, 33, 34, 35, 36, 38, 39, 44, 45, 50, 57, 60, 67,
          69, 71, 94, 105, 107, 117)
 
-#: Known shortfalls of pipeseam, run and reported as strict xfails (not hidden): seed ->
-#: the failure measured.  None of the 50 seeds above fails; these are models of the
-#: 1,000-model run (``benchmarks/fuzz.py``) on which pipeseam fails, kept here so that a
-#: fix shows (an xpass fails).
-KNOWN: dict[int, str] = {
-    123: "law-swept tube of varying radius, native seam rotated: write-back fails in both "
-         "modes (split: 'the new wire does not close in the parameter plane'; seam: 'the "
-         "seamed face is not valid'), the face is kept unseamed",
-    311: "elliptic sweep, native seam rotated: split write-back refused, 'its area changed "
-         "by 0.000107 (4.5e-07 of the model's)', the face is kept unseamed",
-    671: "hollow tube with 3 radial holes: the STEP file re-reads with face 11's area "
-         "changed by -1.18e-06 beyond its tolerance (3 heals tried; write_checked.ok False)",
+#: Models of the 1,000-model run (``benchmarks/fuzz.py``) that failed once, run after the
+#: 50 so that the fixes stay fixed: seed -> what failed and why.
+FOUND: dict[int, str] = {
+    123: "law-swept tube, native seam rotated, the seam on the native seam line: the "
+         "patches' pcurves a period beyond the surface's range, evaluated on the wrong "
+         "knot span by BRepCheck (write-back failed in both modes)",
+    311: "elliptic sweep, native seam rotated: the accurate area of the input face off "
+         "by 1e-4 (a knot a rounding error inside the face made a piece of its own), "
+         "split refused for 'its area changed'",
+    635: "elliptic sweep: the section turned 8 degrees near the path's start by the "
+         "corrected-Frenet frame (now swept by a rotation-minimising frame)",
+    671: "hollow tube with radial holes: a loop piece kept its edge's whole B-spline "
+         "pcurve, the STEP reader re-approximated it and face 11's area changed",
 }
 
-#: The seeds of :data:`KNOWN`, run after the 50.
-FOUND = tuple(KNOWN)
+#: Known shortfalls of pipeseam, run and reported as strict xfails (not hidden): seed ->
+#: the failure measured.
+KNOWN: dict[int, str] = {
+    294: "law-swept tube of varying radius (1.29-1.96) along a bent spline: theta spread "
+         "3.06 degrees; the seam follows the surface's principal curvature lines (their "
+         "own drift about the path's frame, integrated from the surface, is 2.5-3.2 "
+         "degrees: where the radius changes along a bend, the lines of curvature are not "
+         "the lines of constant angle about the path)",
+}
 
 
 def _cases():
     return [pytest.param(s, id=f"seed{s}-{fuzz.plan(s)[0]}",
                          marks=[pytest.mark.xfail(reason=KNOWN[s], strict=True)]
                          if s in KNOWN else [])
-            for s in SEEDS + FOUND]
+            for s in SEEDS + tuple(FOUND) + tuple(k for k in KNOWN if k not in FOUND)]
 
 
 def test_seeds_cover_every_kind_and_variant():

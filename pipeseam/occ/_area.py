@@ -26,17 +26,35 @@ _ANALYTIC = (GeomAbs_Plane, GeomAbs_Cylinder, GeomAbs_Cone, GeomAbs_Sphere, Geom
 _X, _W = np.polynomial.legendre.leggauss(8)
 
 
+#: Breaks closer than this fraction of an interval to each other (or to its ends) are one
+#: break: a knot a rounding error away from a pcurve's end must not make a piece of its own.
+_BREAK_MERGE = 1e-9
+
+
 def _gauss(a: float, b: float, n: int, breaks=()) -> tuple[np.ndarray, np.ndarray]:
+    """Composite 8-point Gauss-Legendre nodes and weights on ``[a, b]`` (signed), cut at
+    ``breaks`` (knots: the integrand is smooth only between them).
+
+    Each piece between breaks gets its share of the ``n`` sub-intervals by its length (at
+    least 2), so the rule is everywhere at least as fine as ``n`` equal sub-intervals: a
+    short piece does not take sub-intervals from the long ones.
+    """
     if a == b:
         return np.zeros(0), np.zeros(0)
     lo, hi = min(a, b), max(a, b)
-    inner = [x for x in breaks if lo < x < hi]
-    cuts = np.unique(np.concatenate([[a, b], inner]))
+    eps = _BREAK_MERGE * (hi - lo)
+    cuts = [lo]
+    for x in sorted(x for x in breaks if lo + eps < x < hi - eps):
+        if x - cuts[-1] > eps:
+            cuts.append(x)
+    cuts = np.array(cuts + [hi])
     if b < a:
         cuts = cuts[::-1]
-    m = max(2, -(-n // (len(cuts) - 1)))  # n sub-intervals in all, at least 2 per piece
+    span = hi - lo
     edges = np.concatenate(
-        [np.linspace(cuts[i], cuts[i + 1], m + 1)[:-1] for i in range(len(cuts) - 1)] + [[b]]
+        [np.linspace(cuts[i], cuts[i + 1],
+                     max(2, int(np.ceil(n * abs(cuts[i + 1] - cuts[i]) / span))) + 1)[:-1]
+         for i in range(len(cuts) - 1)] + [[b]]
     )
     half = 0.5 * np.diff(edges)
     mid = 0.5 * (edges[:-1] + edges[1:])

@@ -106,12 +106,16 @@ def _loop_point_at_u(info, loop: list[TopoDS_Edge], target: np.ndarray, k: int
     """Where the loop crosses the isoline through ``target`` (parameter ``k`` fixed):
     ``(edge position, edge parameter)`` of the crossing nearest ``target``."""
     best = None
+    per = abs(float(info.period[k]))
     for pos, edge in enumerate(loop):
         f, l_ = BRep_Tool.Range_s(edge, info.face)
         ts = np.linspace(f, l_, 65)
         uv = np.array([loop_uv(info, edge, t, target) for t in ts])
         d = uv[:, k] - target[k]
-        for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) <= 0):
+        # each sample is shifted by whole periods next to the target, so d jumps from
+        # +period/2 to -period/2 half a period away: a change of sign there is no crossing
+        real = np.abs(np.diff(d)) < 0.5 * per if per else np.ones(len(d) - 1, bool)
+        for i in np.flatnonzero((np.sign(d[:-1]) * np.sign(d[1:]) <= 0) & real):
             w = d[i] / (d[i] - d[i + 1]) if d[i] != d[i + 1] else 0.0
             t = ts[i] + w * (ts[i + 1] - ts[i])
             other = uv[i, 1 - k] + w * (uv[i + 1, 1 - k] - uv[i, 1 - k])

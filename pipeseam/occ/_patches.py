@@ -148,6 +148,26 @@ def _walk(info: FaceInfo, elements, native_pc, shift0: np.ndarray) -> list[tuple
     return out
 
 
+def _into_range(info: FaceInfo, chain) -> np.ndarray:
+    """The whole-period shift that puts the chain's start along the period (its lowest
+    parameter there) into the surface's own range ``[first, first + period)``.
+
+    A chain walked from a seam on the surface's upper bound lies a period or more beyond
+    that range; OCCT then evaluates a pcurve end that falls on a knot of a periodic
+    B-spline surface on the wrong span (``Adaptor3d_CurveOnSurface``, used by
+    ``BRepCheck``: metres off where the point is exact), and the face is found invalid.
+    """
+    shift = np.zeros(2)
+    bounds = info.surf.Bounds()
+    for k, per in enumerate(info.periods()):
+        if not per:
+            continue
+        lo = bounds[2 * k]
+        low = min(min(s[k], e[k]) for *_, s, e in chain)
+        shift[k] = -per * np.floor((low - lo) / per + 1e-9)
+    return shift
+
+
 def _polygon(chain) -> np.ndarray:
     pts = []
     for item, rev, c, piece, _, _ in chain:
@@ -227,6 +247,9 @@ def build_face(plan: Plan, reg: Registry, pieces) -> list[TopoDS_Face]:
         elements += _cut_elements(plan.cuts[j], False, exp_holes)
         elements += [(e, False) for e in _segment(exp[1], verts[j][1], verts[i][1])]
         chain = _walk(info, elements, native_pc, np.zeros(2))
+        into = _into_range(info, chain)
+        if into.any():
+            chain = _walk(info, elements, native_pc, into)
         # start the wire with a loop piece: BRepCheck rejects a planar keyhole wire
         # that starts with the seam used REVERSED
         chains.append(chain[k:] + chain[:k])

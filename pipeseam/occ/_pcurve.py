@@ -295,9 +295,12 @@ def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: floa
     that rolls over the old vertex) the curve continues as ``c2d(t - (last - first))``
     translated by ``c2d(last) - c2d(first)``. Lines and periodic curves continue
     naturally and are returned as they are; other curves are re-interpolated.
+
+    A piece inside ``[first, last]`` gets ``c2d`` itself, or a B-spline pcurve cut to
+    ``[a, b]`` (:func:`_segmented`).
     """
     if b <= last + 1e-12 and a >= first - 1e-12:
-        return c2d
+        return _segmented(c2d, a, b)
     period = last - first
     jump = uv_of(c2d, last) - uv_of(c2d, first)
 
@@ -334,6 +337,32 @@ def piece_pcurve(c2d: Geom2d_Curve, first: float, last: float, a: float, b: floa
     interp = Geom2dAPI_Interpolate(pts, par, False, 1e-12)
     interp.Perform()
     return interp.Curve()
+
+
+def _segmented(c2d: Geom2d_Curve, a: float, b: float) -> Geom2d_Curve:
+    """``c2d`` cut to ``[a, b]`` when it is a (trimmed) non-periodic B-spline reaching
+    beyond that range, else ``c2d`` itself.
+
+    Same points, same parameters (knots inserted at ``a`` and ``b``).  A piece of an edge
+    whose B-spline pcurve runs on beyond the piece's range is written to STEP with the
+    whole curve; the reader then re-approximates it, off by 1e-4 of the piece's length
+    with the edge tolerance left at 1e-7, and the face's area changes beyond it.
+    """
+    basis = c2d
+    while isinstance(basis, Geom2d_TrimmedCurve):
+        basis = basis.BasisCurve()
+    if not isinstance(basis, Geom2d_BSplineCurve) or basis.IsPeriodic():
+        return c2d
+    lo, hi = basis.FirstParameter(), basis.LastParameter()
+    eps = 1e-12 * max(1.0, abs(lo), abs(hi))
+    if not (lo - eps <= a < b <= hi + eps) or (a <= lo + eps and b >= hi - eps):
+        return c2d
+    copy = basis.Copy()
+    try:
+        copy.Segment(max(a, lo), min(b, hi))
+    except Exception:  # noqa: BLE001 - OCCT refuses: keep the whole curve
+        return c2d
+    return copy
 
 
 def rebased(curve, a: float, b: float):

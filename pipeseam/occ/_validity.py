@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from OCP.BRep import BRep_Tool
 from OCP.BRepCheck import BRepCheck_Analyzer
-from OCP.ShapeFix import ShapeFix_Edge
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+from OCP.ShapeFix import ShapeFix_Edge, ShapeFix_ShapeTolerance
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_VERTEX
 from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
@@ -33,7 +33,10 @@ def valid_after_repair(face, max_tolerance: float) -> bool:
 
     The repair is kept only where each such edge's tolerance stays within
     ``max_tolerance``; the edges are changed in place (shared pieces too, which is
-    what their neighbours need as well).
+    what their neighbours need as well).  When the face is not valid after all, every
+    tolerance the repair raised is set back: the edges' vertices are often the input
+    shape's own, and a rejected repair must not leave them (and the input) with a
+    tolerance of the size of the pcurve's error.
     """
     an = BRepCheck_Analyzer(face)
     if an.IsValid():
@@ -41,16 +44,32 @@ def valid_after_repair(face, max_tolerance: float) -> bool:
     fe = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(face, TopAbs_EDGE, fe)
     fixed = False
+    before: list[tuple[object, float]] = []
     for j in range(1, fe.Extent() + 1):
         e = TopoDS.Edge_s(fe.FindKey(j))
         res = an.Result(e)
         if res is None or not any(int(st) for st in res.StatusOnShape(face)):
             continue
+        ends = (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e))
+        before += [(e, BRep_Tool.Tolerance_s(e))]
+        before += [(v, BRep_Tool.Tolerance_s(v)) for v in ends if not v.IsNull()]
         ShapeFix_Edge().FixSameParameter(e)
-        if BRep_Tool.Tolerance_s(e) > max_tolerance:
-            return False
         fixed = True
-    return fixed and bool(BRepCheck_Analyzer(face).IsValid())
+        if BRep_Tool.Tolerance_s(e) > max_tolerance:
+            break
+    else:
+        if fixed and BRepCheck_Analyzer(face).IsValid():
+            return True
+    _restore(before)
+    return False
+
+
+def _restore(tolerances: list[tuple[object, float]]) -> None:
+    """Set the tolerances of edges and vertices back (the first value noted of each)."""
+    fix = ShapeFix_ShapeTolerance()
+    for shape, tol in reversed(tolerances):
+        kind = TopAbs_VERTEX if shape.ShapeType() == TopAbs_VERTEX else TopAbs_EDGE
+        fix.SetTolerance(shape, tol, kind)
 
 
 def _edge_faces(shape: TopoDS_Shape) -> TopTools_IndexedDataMapOfShapeListOfShape:

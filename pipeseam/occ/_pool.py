@@ -20,7 +20,11 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
-__all__ = ["background", "pool"]
+__all__ = ["FORK_MIN_FACES", "background", "pool"]
+
+#: Fewest faces for which the model-wide steps (tessellation, BRepCheck, the re-read
+#: check) are worth forking for: below it, forking costs more than it saves.
+FORK_MIN_FACES = 64
 
 _CONTEXT: Any = None  # what a forked worker sees (set by its initializer)
 

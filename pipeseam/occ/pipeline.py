@@ -17,7 +17,7 @@ import numpy as np
 from .._blas import one_blas_thread
 from ..errors import MeshError, SeamError, require
 from ._area import AreaCheck
-from ._pool import background, pool
+from ._pool import FORK_MIN_FACES, background, pool
 from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
@@ -350,7 +350,8 @@ def run_pipeline(
         raise BRepError("the shape has no faces")
     t0 = time.perf_counter()
     # the input's BRepCheck in a worker while this process measures and merges
-    with background(jobs, shape, _is_valid_task) as checked:
+    with background(jobs if len(faces_of(shape)) >= FORK_MIN_FACES else 1, shape,
+                    _is_valid_task) as checked:
         total = _area(shape, exact=False)
         merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b, scale=total)[0],
                                      checked.result)

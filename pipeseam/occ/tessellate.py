@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import require
-from ._pool import pool
+from ._pool import FORK_MIN_FACES, pool
 from .errors import BRepError
 from .io import faces_of, to_topods
 
@@ -539,7 +539,7 @@ def tessellate(
     TopExp.MapShapes_s(shape, TopAbs_VERTEX, vert_map)
     n = len(faces)
     chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] \
-        if jobs > 1 and n >= 64 else [(0, n)]
+        if jobs > 1 and n >= FORK_MIN_FACES else [(0, n)]
     # the faces' meshes in slices side by side (forked workers: the triangulations are
     # in their memory), their model-wide node ids here, in face order
     with pool(jobs, (faces, edge_map, vert_map, len(chunks) > 1), len(chunks)) as workers:

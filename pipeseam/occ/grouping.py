@@ -330,7 +330,7 @@ def _face_task(ctx: _Context, i: int) -> _Outcome:
 
 
 def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_progress,
-                 fixed=(), refined=None, jobs=1):
+                 fixed=(), refined=None, jobs=1, on_seams=None):
     """Seam the pipe faces ``todo``: group by group (paper 8) or each on its own.
 
     Each pipe face is solved by :func:`pipeseam.occ.pipeline._solve_face` (looked up on
@@ -346,6 +346,8 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     face numbers its new nodes by its index (:data:`ID_STRIDE`); so the result is the
     same for every ``jobs``.  With ``jobs > 1`` the refinement and solving times returned
     are the wall-clock time of the solves, split in the proportion of their summed times.
+    ``on_seams``: called with each group's (or face's) seams as they come back while
+    others are still being solved (the pipeline fits their write-back cuts meanwhile).
     """
     gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
     by_id = {g.index: g for g in gfs}
@@ -391,6 +393,8 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
             done += outcomes[key].pipes
             report_progress("solve", done, len(todo))
             submit_ready()
+            if on_seams is not None and running and outcomes[key].seams:
+                on_seams(outcomes[key].seams)
     t_wall = time.perf_counter() - t_wall
     seams: dict[int, list[np.ndarray]] = {}
     report: list[dict] = []

@@ -374,7 +374,7 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
                 jobs: int = 1) -> PipelineResult:
     """The pipeline on a shape whose split surfaces are already merged (valid as the
     input is: ``input_valid``; ``total``: its area, roughly)."""
-    from .writeback import write_seams
+    from .writeback import prefit_seams, write_seams
 
     selected = None if faces is None else {int(i) for i in faces}
     timings: dict[str, float] = {}
@@ -415,9 +415,16 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
 
     strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
     refined: dict = {}  # refined meshes by face, for the retry below
+    memo: dict = {}  # cut fits, shared by the write-backs below (one shape)
+
+    def prefit(got: dict) -> None:  # while the workers solve the other groups
+        prefit_seams(shape, {i: p for i, p in got.items()
+                             if mode == "split" or roles[i].role == "pipe"},
+                     mode, tolerance, memo)
+
     seams, groups_report, t_refine, t_solve, next_id = solve_groups(
         fms, roles, todo, method, next_id, groups, entries, report_progress, fixed, refined,
-        jobs)
+        jobs, prefit if jobs > 1 else None)
     written = dict(seams) if mode == "split" else {
         i: p for i, p in seams.items() if roles[i].role == "pipe"}
     timings["tessellation"] = t_tess + t_refine
@@ -430,7 +437,6 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
         entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
     if written:
         areas = AreaCheck(faces_of(shape), total)
-        memo: dict = {}  # cut fits, shared by the write-backs below (one shape)
         with pool(jobs, (fms, roles, method, next_id, refined), jobs) as workers:
             started: dict = {}  # faces given up by the first write, solving again already
 

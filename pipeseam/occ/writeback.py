@@ -213,12 +213,10 @@ def _area_failure(area_check, idx: int, new: list, what: str = "its area") -> No
                              f"({d / max(abs(area_check.total), 1e-300):.2g} of the model's)")
 
 
-def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge,
-             iso_extra=frozenset(), memo=None, area_check=None):
-    """One write-back pass; returns (new shape, replacements, plans) and the new failures.
-    ``memo`` remembers cut fits and new faces' areas across passes; ``area_check`` (``_area.AreaCheck``) fails
-    a face whose area changes by more than its share of the model's budget."""
-    memo = {} if memo is None else memo
+def _fitted_plans(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, no_merge,
+                  iso_extra, memo):
+    """An attempt's plans with their cuts fitted: ``(plans, registry, edges, alias,
+    removed seam edges, {face: why its fit failed})``."""
     plans = _plan_faces(shape, maps.faces, seams, mode, tol, excluded, notes)
     for idx in notes:
         excluded.add(idx)
@@ -242,6 +240,36 @@ def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, n
             _fit_cuts(plan, reg, tol, plan.index in iso_extra, memo)
         except _errors() as exc:
             failed[plan.index] = f"seam fit failed: {_why(exc)}"
+    return plans, reg, edges, alias, removed, failed
+
+
+def prefit_seams(shape: TopoDS_Shape, seams: dict[int, list[np.ndarray]], mode: str = "split",
+                 tolerance: float | None = None, memo: dict | None = None) -> None:
+    """Fit the cuts of some faces' seams ahead of :func:`write_seams` (which finds them in
+    ``memo``): the pipeline calls it for each group as its solve comes back, while the
+    other groups are still being solved.  Nothing is written; failures are left for
+    :func:`write_seams` to meet and report.  The fits depend only on each seam and its
+    snapped ends, so what is fitted here is what :func:`write_seams` would fit."""
+    if memo is None or mode not in MODES or not seams:
+        return
+    try:
+        tol = float(tolerance) if tolerance else memo.get("tol") or default_tolerance(shape)
+        memo["tol"] = tol
+        maps = memo.get("maps") or ShapeMaps(shape)
+        memo["maps"] = maps
+        _fitted_plans(shape, maps, seams, mode, tol, set(), {}, set(), set(), memo)
+    except _errors():  # only a head start: write_seams meets the failure again
+        return
+
+
+def _attempt(shape, maps: ShapeMaps, seams, mode, tol, excluded, notes, areas, no_merge,
+             iso_extra=frozenset(), memo=None, area_check=None):
+    """One write-back pass; returns (new shape, replacements, plans) and the new failures.
+    ``memo`` remembers cut fits and new faces' areas across passes; ``area_check`` (``_area.AreaCheck``) fails
+    a face whose area changes by more than its share of the model's budget."""
+    memo = {} if memo is None else memo
+    plans, reg, edges, alias, removed, failed = _fitted_plans(
+        shape, maps, seams, mode, tol, excluded, notes, no_merge, iso_extra, memo)
     if failed:
         return None, failed
     keys = [k for p in plans.values() for c in p.cuts for k in c.keys]
@@ -382,7 +410,8 @@ def write_seams(
         raise WriteBackError(f"mode must be one of {MODES}, got {mode!r}")
     try:
         tol = float(tolerance) if tolerance else default_tolerance(shape)
-        maps = ShapeMaps(shape)
+        maps = memo.get("maps") if memo is not None else None
+        maps = maps if maps is not None else ShapeMaps(shape)
     except _errors() as exc:
         raise WriteBackError(f"not a usable shape: {_why(exc)}") from exc
     n_faces = maps.faces.Extent()

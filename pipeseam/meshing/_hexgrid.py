@@ -411,7 +411,7 @@ def _template_energy(free_xy: np.ndarray, x0: np.ndarray, free: np.ndarray, quad
 
 
 def _descend(x: np.ndarray, free: np.ndarray, quads: np.ndarray, beta: float,
-             iters: int = 400) -> np.ndarray:
+             iters: int = 1500) -> np.ndarray:
     """Gradient descent with backtracking on :func:`_template_energy` (each step lowers
     the energy and keeps every quad positive)."""
     z = x[free].ravel().copy()
@@ -450,7 +450,7 @@ def ogrid_template(og: OGrid) -> np.ndarray:
     n = og.n
     th = 2 * np.pi * np.arange(n) / n
     ring = np.c_[np.cos(th), np.sin(th), np.zeros(n)]
-    x0 = og.positions(ring[None], shrink=0.6, round_=0.5, sweeps=0)[0, :, :2]
+    x0 = og.positions(ring[None], shrink=0.7, round_=0.7, sweeps=0)[0, :, :2]
     quads = og.quads()
     neg = _quad_areas(x0, quads) < 0
     quads[neg] = quads[neg][:, ::-1]

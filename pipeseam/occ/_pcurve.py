@@ -452,7 +452,13 @@ def edge_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
     dist, nearest = cKDTree(samples).query(pts, k=2)
     ext = Extrema_ExtPC()
     worst = 0.0
-    for p, d, near in zip(pts, dist, nearest, strict=True):
+    # a point's distance is at most its nearest sample's: points are refined from the
+    # largest such bound down, and once a bound is below the worst found no later point
+    # can exceed it (the same maximum as refining every point)
+    for m in np.argsort(-dist[:, 0], kind="stable"):
+        p, d, near = pts[m], dist[m], nearest[m]
+        if d[0] <= worst:
+            break
         best = float(d[0])
         gp = gp_Pnt(*map(float, p))
         for j in sorted(set(int(k) for k in near)):

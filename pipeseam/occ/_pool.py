@@ -22,9 +22,10 @@ from typing import Any
 
 __all__ = ["FORK_MIN_FACES", "background", "pool"]
 
-#: Fewest faces for which the model-wide steps (tessellation, BRepCheck, the re-read
-#: check) are worth forking for: below it, forking costs more than it saves.
-FORK_MIN_FACES = 64
+#: Fewest faces for which the model-wide steps (tessellation, classification, BRepCheck,
+#: the re-read check: about a millisecond per face each) are worth forking for: below
+#: it, forking and joining (some 30 ms) costs more than it saves.
+FORK_MIN_FACES = 200
 
 _CONTEXT: Any = None  # what a forked worker sees (set by its initializer)
 

@@ -244,7 +244,8 @@ def _classify_task(ctx, lo: int, hi: int) -> list:
 def _classify(fms: list, size: float, jobs: int) -> list:
     """:func:`classify_faces`, in ``jobs`` slices side by side (the same roles)."""
     n = len(fms)
-    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] if n >= 64 else [(0, n)]
+    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] \
+        if n >= FORK_MIN_FACES else [(0, n)]
     with pool(jobs, (fms, size), len(chunks)) as workers:
         futs = [workers.submit(_classify_task, lo, hi) for lo, hi in chunks]
         return [r for f in futs for r in f.result()]

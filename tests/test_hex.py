@@ -255,3 +255,35 @@ def test_cli_volume_with_a_box(tmp_path, capsys):
     box = next(s for s in vol["solids"] if not s["hex"])
     assert box["kind"].startswith("skipped") and box["elements"] == 0
     assert vol["overall"]["hex_share"] == 1.0
+
+
+@pytest.mark.parametrize("hollow", [True, False], ids=["hollow", "rod"])
+def test_two_solids_end_to_end_share_the_joint(hollow):
+    """Two pipe solids touching end to end (made conformal: one common end face): the
+    hexahedra of both share the joint's nodes, so the faces there are inner faces."""
+    import cadquery as cq
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    import pipeseam
+
+    comp = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(comp)
+    for z0 in (0.0, 10.0):
+        w = cq.Workplane("XY").workplane(offset=z0).circle(4.0)
+        b.Add(comp, (w.circle(3.0) if hollow else w).extrude(10.0).val().wrapped)
+    res = pipeseam.mesh(comp, size=1.0, volume=True)
+    vol = res.report["volume"]
+    assert [s["hex"] for s in vol["solids"]] == [True, True]
+    x, h = res.volume.nodes, res.volume.hexahedra
+    used = np.unique(h)
+    assert len(np.unique(np.round(x[used] / 1e-4).astype(np.int64), axis=0)) == len(used)
+    _, c = np.unique(np.sort(_faces(h), axis=1), axis=0, return_counts=True)
+    assert c.max() == 2
+    # faces used once: the outer boundary only (none at z = 10, the joint)
+    f = _faces(h)
+    _, inv = np.unique(np.sort(f, axis=1), axis=0, return_inverse=True)
+    once = f[c[inv.ravel()] == 1]
+    z = x[once][:, :, 2]
+    assert len(once) and not (np.abs(z - 10.0) < 1e-6).all(axis=1).any()

@@ -441,12 +441,11 @@ def ogrid_template(og: OGrid) -> np.ndarray:
     """The O-grid's nodes on the unit disc (ring node ``i`` at angle ``2 pi i / n``),
     ``(n_nodes, 2)``: the rounded-rectangle start of :meth:`OGrid.positions`, then the
     free nodes moved to maximise the worst corner Jacobian ratio
-    (:func:`quad_corner_ratio`; a soft minimum, L-BFGS).  Cached per layout."""
+    (:func:`quad_corner_ratio`: a soft minimum, first loose (the mean) then tight (the
+    worst), by gradient descent).  Cached per layout."""
     key = (og.m1, og.m2, og.layers)
     if key in _TEMPLATES:
         return _TEMPLATES[key]
-    from scipy.optimize import minimize
-
     n = og.n
     th = 2 * np.pi * np.arange(n) / n
     ring = np.c_[np.cos(th), np.sin(th), np.zeros(n)]

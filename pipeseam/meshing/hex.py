@@ -27,7 +27,6 @@ set per solid in ``.inp``); the quality is gmsh's ``minSJ`` (scaled Jacobian).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,7 +118,7 @@ class _Nodes:
 
     def add(self, keys: list, xyz: np.ndarray, solid: int) -> np.ndarray:
         ids = np.empty(len(keys), dtype=np.int64)
-        fresh, fresh_rows = [], []
+        fresh_rows = []
         for r, k in enumerate(keys):
             got = self.keys.get(k)
             if got is None:
@@ -131,7 +130,6 @@ class _Nodes:
         if fresh_rows:
             self.new_xyz.append(np.asarray(xyz)[fresh_rows])
             self.new_solid.extend([solid] * len(fresh_rows))
-            fresh.extend(fresh_rows)
         return ids
 
     def xyz(self, ids: np.ndarray) -> np.ndarray:
@@ -199,7 +197,7 @@ def _classify(gmsh, v: int, surf: dict, tag_of_row: np.ndarray, xyz_of_tag, size
     sol.wall_surfaces = [sorted(set(owner[c].tolist())) for c in comps]
     caps = [t for t in bnd if t not in walls]
     sol.caps = caps
-    ends = [set(g[0].tolist()) | set() for g in grids] + [set(g[-1].tolist()) for g in grids]
+    ends = [set(g[e].tolist()) for g in grids for e in (0, -1)]
     end_nodes = set().union(*ends)
     cap_elems = [tag_of_row[surf[t].quads] for t in caps if t in surf] + \
         [tag_of_row[surf[t].triangles] for t in caps if t in surf]
@@ -221,9 +219,7 @@ def _classify(gmsh, v: int, surf: dict, tag_of_row: np.ndarray, xyz_of_tag, size
             sol.reason = f"end face {t} is not planar (off its plane by {dev:.3g})"
             return sol
     n_around = [g.shape[1] for g in grids]
-    if len(grids) == 2:
-        if n_around[0] != n_around[1]:
-            pass  # the outer wall alone is the grid: the inner one is projected onto
+    if len(grids) == 2:  # the outer wall's grid is swept onto the inner wall (any counts)
         sol.kind = "hollow pipe"
     else:
         if n_around[0] < 8 or n_around[0] % 2:
@@ -552,11 +548,6 @@ def _tets_on_caps(sols: list[_Solid], hex_tags: set[int], only_hex: bool) -> lis
         return []
     caps = {t for s in sols if s.tag in hex_tags for t in s.caps}
     return [s.tag for s in sols if s.tag not in hex_tags and caps & set(s.surfaces)]
-
-
-def expected_cross_section_error(n_around: int) -> float:
-    """Relative area lost by an inscribed polygon of ``n_around`` sides (for checks)."""
-    return 1.0 - math.sin(2 * math.pi / n_around) * n_around / (2 * math.pi)
 
 
 def volume_line(vol: dict) -> str:

@@ -287,3 +287,24 @@ def test_two_solids_end_to_end_share_the_joint(hollow):
     once = f[c[inv.ravel()] == 1]
     z = x[once][:, :, 2]
     assert len(once) and not (np.abs(z - 10.0) < 1e-6).all(axis=1).any()
+
+
+def test_wall_thickness_going_to_zero_is_not_layered():
+    """An eccentric tube: outer r 4, inner r 3 moved by ``off``.  At 0.5 the wall is 0.5
+    to 1.5 thick: hexahedra; at 0.97 it goes down to 0.03: no layers, tetrahedra, and the
+    report says why."""
+    import cadquery as cq
+
+    import pipeseam
+
+    for off, hexed in ((0.5, True), (0.97, False)):
+        outer = cq.Workplane("XY").circle(4.0).extrude(10.0).val()
+        tube = outer.cut(cq.Workplane("XY").center(off, 0).circle(3.0).extrude(10.0).val())
+        s = pipeseam.mesh(tube, size=0.5, volume=True).report["volume"]["solids"][0]
+        assert s["hex"] is hexed
+        if hexed:
+            assert s["thickness"]["min"] == pytest.approx(1.0 - off, rel=0.02)
+            assert s["thickness"]["max"] == pytest.approx(1.0 + off, rel=0.02)
+            assert s["min_sj"]["min"] >= 0.7
+        else:
+            assert "thickness goes down to" in s["kind"] and s["tetrahedra"] > 0

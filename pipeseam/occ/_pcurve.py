@@ -450,16 +450,31 @@ def edge_deviation(edge: TopoDS_Edge, points: np.ndarray) -> float:
     ts = np.linspace(first, last, max(257, 16 * spans + 1))
     samples = np.array([_xyz(adaptor.Value(float(t))) for t in ts])
     dist, nearest = cKDTree(samples).query(pts, k=2)
+    # an upper bound per point, close to its distance: the curve point at the parameter
+    # of its projection onto the sample chords beside its nearest sample
+    j = nearest[:, 0]
+    best_s = np.full(len(pts), np.inf)
+    t_star = ts[j].copy()
+    for lo_i, hi_i in ((np.maximum(j - 1, 0), j), (j, np.minimum(j + 1, len(ts) - 1))):
+        a, b = samples[lo_i], samples[hi_i]
+        ab = b - a
+        den = np.einsum("ij,ij->i", ab, ab)
+        f = np.clip(np.einsum("ij,ij->i", pts - a, ab) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+        dd = np.linalg.norm(a + f[:, None] * ab - pts, axis=1)
+        better = dd < best_s
+        best_s[better] = dd[better]
+        t_star[better] = (ts[lo_i] + f * (ts[hi_i] - ts[lo_i]))[better]
+    on_curve = np.array([_xyz(adaptor.Value(float(t))) for t in t_star])
+    bound = np.minimum(dist[:, 0], np.linalg.norm(on_curve - pts, axis=1))
     ext = Extrema_ExtPC()
     worst = 0.0
-    # a point's distance is at most its nearest sample's: points are refined from the
-    # largest such bound down, and once a bound is below the worst found no later point
-    # can exceed it (the same maximum as refining every point)
-    for m in np.argsort(-dist[:, 0], kind="stable"):
-        p, d, near = pts[m], dist[m], nearest[m]
-        if d[0] <= worst:
+    # points are refined from the largest bound down; once a bound is below the worst
+    # found, no later point can exceed it (the same maximum as refining every point)
+    for m in np.argsort(-bound, kind="stable"):
+        p, near = pts[m], nearest[m]
+        if bound[m] <= worst:
             break
-        best = float(d[0])
+        best = float(bound[m])
         gp = gp_Pnt(*map(float, p))
         for j in sorted(set(int(k) for k in near)):
             lo, hi = ts[max(j - 1, 0)], ts[min(j + 1, len(ts) - 1)]

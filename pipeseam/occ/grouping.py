@@ -346,8 +346,9 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     face numbers its new nodes by its index (:data:`ID_STRIDE`); so the result is the
     same for every ``jobs``.  With ``jobs > 1`` the refinement and solving times returned
     are the wall-clock time of the solves, split in the proportion of their summed times.
-    ``on_seams``: called with each group's (or face's) seams as they come back while
-    others are still being solved (the pipeline fits their write-back cuts meanwhile).
+    ``on_seams``: called with each group's (or face's) seams once they are back, while
+    fewer tasks than ``jobs`` are left running (a core is free; the pipeline fits their
+    write-back cuts then).
     """
     gfs, others = group_faces(fms, roles, todo) if use_groups else ([], [])
     by_id = {g.index: g for g in gfs}
@@ -383,6 +384,7 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
                         all(("group", j) in outcomes for j in deps[k]):
                     running[workers.submit(_group_task, active[k], seen_before(k))] = key
 
+        pending: list[dict] = []  # seams not yet handed to on_seams
         submit_ready()
         for i in solo:
             running[workers.submit(_face_task, i)] = ("face", i)
@@ -393,8 +395,13 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
             done += outcomes[key].pipes
             report_progress("solve", done, len(todo))
             submit_ready()
-            if on_seams is not None and running and outcomes[key].seams:
-                on_seams(outcomes[key].seams)
+            if on_seams is not None and outcomes[key].seams:
+                pending.append(outcomes[key].seams)
+            # a core of its own for the callback: only while fewer tasks run than
+            # workers (the tail of the solve), one group at a time, until one is done
+            while pending and running and len(running) < jobs and \
+                    not any(f.done() for f in running):
+                on_seams(pending.pop(0))
     t_wall = time.perf_counter() - t_wall
     seams: dict[int, list[np.ndarray]] = {}
     report: list[dict] = []

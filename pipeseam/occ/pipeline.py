@@ -417,11 +417,13 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     strip_regions, fixed = seam_strip_regions(fms, roles, entries, model_size(shape), method)
     refined: dict = {}  # refined meshes by face, for the retry below
     memo: dict = {}  # cut fits, shared by the write-backs below (one shape)
+    areas = AreaCheck(faces_of(shape), total)
 
-    def prefit(got: dict) -> None:  # while the workers solve the other groups
-        prefit_seams(shape, {i: p for i, p in got.items()
-                             if mode == "split" or roles[i].role == "pipe"},
-                     mode, tolerance, memo)
+    def prefit(got: dict) -> None:  # while a worker solves the last groups
+        mine = {i: p for i, p in got.items() if mode == "split" or roles[i].role == "pipe"}
+        prefit_seams(shape, mine, mode, tolerance, memo)
+        for i in mine:  # the input faces' areas, for the write-back's area check
+            areas.fast(i, [])
 
     seams, groups_report, t_refine, t_solve, next_id = solve_groups(
         fms, roles, todo, method, next_id, groups, entries, report_progress, fixed, refined,
@@ -437,7 +439,6 @@ def _run_merged(shape, mode, method, linear_deflection, angular_deflection, face
     for i in set(seams) - set(written):
         entries[i]["note"] = "straight seam across the annulus: used to line up, not written"
     if written:
-        areas = AreaCheck(faces_of(shape), total)
         with pool(jobs, (fms, roles, method, next_id, refined), jobs) as workers:
             started: dict = {}  # faces given up by the first write, solving again already
 

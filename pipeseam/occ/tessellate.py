@@ -347,17 +347,15 @@ def _mesh_face_local(index, face, edge_map, vert_map) -> tuple[FaceMesh, list]:
     if tri is None or tri.NbTriangles() == 0:
         return _empty(index, face, stype, "the face could not be triangulated by BRepMesh"), \
             np.zeros((0, 3), dtype=np.int64)
-    trsf = loc.Transformation()
     n = tri.NbNodes()
-    pts = np.empty((n, 3))
-    for i in range(n):
-        p = tri.Node(i + 1).Transformed(trsf)
-        pts[i] = (p.X(), p.Y(), p.Z())
+    pts = np.array([tri.Node(i).Coord() for i in range(1, n + 1)], dtype=float).reshape(n, 3)
+    if not loc.IsIdentity():  # the location's 3 x 4 matrix (scale included)
+        trsf = loc.Transformation()
+        m = np.array([[trsf.Value(r, c) for c in range(1, 5)] for r in range(1, 4)])
+        pts = pts @ m[:, :3].T + m[:, 3]
     uv = np.zeros((n, 2))
     if tri.HasUVNodes():
-        for i in range(n):
-            q = tri.UVNode(i + 1)
-            uv[i] = (q.X(), q.Y())
+        uv = np.array([tri.UVNode(i).Coord() for i in range(1, n + 1)], dtype=float).reshape(n, 2)
     tris = np.array([tri.Triangle(i + 1).Get() for i in range(tri.NbTriangles())],
                     dtype=np.int64) - 1
     rev = face.Orientation() == TopAbs_REVERSED

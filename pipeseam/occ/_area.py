@@ -177,10 +177,15 @@ def _fingerprint(face: TopoDS_Shape) -> tuple[float, int]:
 
 
 def remembered(cache: dict, measure, face: TopoDS_Shape, *args) -> float:
-    """``measure(face, *args)``, remembered in ``cache`` by the face's fingerprint."""
+    """``measure(face, *args)``, remembered in ``cache`` by the face itself (the same
+    object asked again) and by its fingerprint (the same face built again)."""
+    same = cache.setdefault(("by face", measure.__name__, *args), {})
+    if face in same:
+        return same[face]
     key = (measure.__name__, *args, *_fingerprint(face))
     if key not in cache:
         cache[key] = measure(face, *args)
+    same[face] = cache[key]
     return cache[key]
 
 

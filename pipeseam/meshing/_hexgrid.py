@@ -383,8 +383,15 @@ def quad_corner_ratio(x: np.ndarray, quads: np.ndarray) -> np.ndarray:
     return j / j.mean(axis=1, keepdims=True)
 
 
+#: Weight of the shear term (corner angles) beside the taper term in the O-grid template.
+SHEAR_WEIGHT = 0.15
+
+
 def _template_energy(free_xy: np.ndarray, x0: np.ndarray, free: np.ndarray, quads: np.ndarray,
-                     beta: float) -> tuple[float, np.ndarray]:
+                     beta: float, shear: float = SHEAR_WEIGHT) -> tuple[float, np.ndarray]:
+    """Soft minimum of two per-corner measures of the quads, and its gradient: the corner
+    Jacobian over the quad's mean (taper: gmsh's minSJ of the extruded hexahedron) and
+    the sine of the corner angle (shear: the corner scaled Jacobian)."""
     x = x0.copy()
     x[free] = free_xy.reshape(-1, 2)
     p = x[quads]
@@ -394,14 +401,20 @@ def _template_energy(free_xy: np.ndarray, x0: np.ndarray, free: np.ndarray, quad
     j0 = j.mean(axis=1, keepdims=True)
     if (j0 <= 0).any():
         return 1e30, np.zeros_like(free_xy)
+    la, lb = np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)
     r = j / j0
-    e = np.exp(-beta * (r - 1.0))
-    energy = float(e.sum())
-    de_dr = -beta * e                                             # (q, 4)
+    sn = j / (la * lb)
+    er, es = np.exp(-beta * (r - 1.0)), shear * np.exp(-beta * (sn - 1.0))
+    energy = float(er.sum() + es.sum())
+    de_dr, de_ds = -beta * er, -beta * es
     # r_c = j_c / j0, j0 = mean(j): dr_c/dj_k = delta_ck / j0 - j_c / (4 j0^2)
-    de_dj = de_dr / j0 - (de_dr * j).sum(axis=1, keepdims=True) / (4 * j0 ** 2)
+    de_dj = (de_dr / j0 - (de_dr * j).sum(axis=1, keepdims=True) / (4 * j0 ** 2)
+             + de_ds / (la * lb))
     ga = np.stack([b[..., 1], -b[..., 0]], axis=-1) * de_dj[..., None]   # d/da
     gb = np.stack([-a[..., 1], a[..., 0]], axis=-1) * de_dj[..., None]   # d/db
+    # s = j / (|a| |b|): the lengths' part
+    ga -= (de_ds * sn / la ** 2)[..., None] * a
+    gb -= (de_ds * sn / lb ** 2)[..., None] * b
     g = np.zeros_like(x)
     nxt, prv = np.roll(quads, -1, axis=1), np.roll(quads, 1, axis=1)
     np.add.at(g, nxt, ga)
@@ -411,7 +424,7 @@ def _template_energy(free_xy: np.ndarray, x0: np.ndarray, free: np.ndarray, quad
 
 
 def _descend(x: np.ndarray, free: np.ndarray, quads: np.ndarray, beta: float,
-             iters: int = 1500) -> np.ndarray:
+             iters: int = 400) -> np.ndarray:
     """Gradient descent with backtracking on :func:`_template_energy` (each step lowers
     the energy and keeps every quad positive)."""
     z = x[free].ravel().copy()
@@ -440,16 +453,19 @@ _TEMPLATES: dict[tuple[int, int, int], np.ndarray] = {}
 def ogrid_template(og: OGrid) -> np.ndarray:
     """The O-grid's nodes on the unit disc (ring node ``i`` at angle ``2 pi i / n``),
     ``(n_nodes, 2)``: the rounded-rectangle start of :meth:`OGrid.positions`, then the
-    free nodes moved to maximise the worst corner Jacobian ratio
-    (:func:`quad_corner_ratio`: a soft minimum, first loose (the mean) then tight (the
-    worst), by gradient descent).  Cached per layout."""
+    free nodes moved by gradient descent on a soft minimum over the quads' corners of
+    two measures (:func:`_template_energy`): the corner Jacobian over the quad's mean
+    (what gmsh's ``minSJ`` of a hexahedron sees: taper) and, weighted by
+    :data:`SHEAR_WEIGHT`, the sine of the corner angle (shear, which gmsh's ``minSJ``
+    does not see but ``minSICN`` and solvers do); first loose (the mean), then tight
+    (the worst), a bounded number of steps each.  Cached per layout."""
     key = (og.m1, og.m2, og.layers)
     if key in _TEMPLATES:
         return _TEMPLATES[key]
     n = og.n
     th = 2 * np.pi * np.arange(n) / n
     ring = np.c_[np.cos(th), np.sin(th), np.zeros(n)]
-    x0 = og.positions(ring[None], shrink=0.7, round_=0.7, sweeps=0)[0, :, :2]
+    x0 = og.positions(ring[None], shrink=0.6, round_=0.5, sweeps=0)[0, :, :2]
     quads = og.quads()
     neg = _quad_areas(x0, quads) < 0
     quads[neg] = quads[neg][:, ::-1]

@@ -356,7 +356,10 @@ def solve_groups(fms, roles, todo, method, next_id, use_groups, entries, report_
     in_group = {i for g in groups for i in g.faces}
     solo = [i for i in todo if i not in in_group]
     active = [g for g in groups if any(by_id[i].needs_seam for i in g.faces)]
-    ctx = _Context(fms, roles, method, next_id, entries, gfs, by_id, refined is not None)
+    # refined meshes come back from worker processes only when they are cheap to ship:
+    # in this process (a retry in a worker refines again, to the same mesh)
+    ctx = _Context(fms, roles, method, next_id, entries, gfs, by_id,
+                   refined is not None and jobs <= 1)
     # a group reads the seam points on its free and internal loops; it leaves some on
     # any loop of its faces: it waits for the groups before it that write what it reads
     reads = [set(g.free) | set(g.internal) for g in active]

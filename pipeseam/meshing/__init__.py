@@ -12,6 +12,12 @@ _structured
 quality
     Measures of a quad mesh (numpy only): element quality, irregular nodes, axis
     alignment, edge use.
+hex
+    Hexahedra of the pipe-like solids on the structured wall quads (``volume=True``,
+    ``pipeseam mesh --volume``): layered hollow pipes, O-grid rods, tetrahedra elsewhere.
+_hexgrid
+    Its numpy part: cylinder grids of rings from the quads, layered and O-grid hexahedra,
+    the O-grid template, hexahedron volumes and corner Jacobians.
 
 Importing this package does not import gmsh or OCP; :func:`mesh` does on first use.
 """

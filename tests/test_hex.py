@@ -308,3 +308,38 @@ def test_wall_thickness_going_to_zero_is_not_layered():
             assert s["min_sj"]["min"] >= 0.7
         else:
             assert "thickness goes down to" in s["kind"] and s["tetrahedra"] > 0
+
+
+@pytest.mark.parametrize("hollow", [True, False], ids=["hollow", "rod"])
+def test_tetrahedra_meet_the_hexahedra_at_a_shared_end_face(hollow):
+    """A pipe standing on a plate (its end face shared, the plate holed like the bore):
+    the plate is tetrahedra whose pyramids sit on the hexahedra's end faces, every one of
+    them (conforming through the cap), and no two nodes at one place."""
+    import cadquery as cq
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    import pipeseam
+
+    comp = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(comp)
+    w = cq.Workplane("XY").circle(4.0)
+    b.Add(comp, (w.circle(3.0) if hollow else w).extrude(12.0).val().wrapped)
+    plate = cq.Workplane("XY").workplane(offset=12.0).rect(14, 14)
+    b.Add(comp, (plate.circle(3.0) if hollow else plate).extrude(3.0).val().wrapped)
+    res = pipeseam.mesh(comp, size=0.8, volume=True)
+    vol = res.report["volume"]
+    pipe, other = vol["solids"]
+    assert pipe["hex"] and not other["hex"] and other["pyramids"] > 0
+    assert pipe["min_sj"]["min"] >= 0.7
+    assert any("conforming there (pyramids)" in n for n in vol["notes"])
+    x = res.volume.nodes
+    el = res.volume.elements
+    used = np.unique(np.concatenate([e.ravel() for e in el.values()]))
+    assert len(np.unique(np.round(x[used] / 1e-4).astype(np.int64), axis=0)) == len(used)
+    faces = _faces(el[5])
+    on_cap = faces[(np.abs(x[faces][:, :, 2] - 12.0) < 1e-6).all(axis=1)]
+    bases = {tuple(sorted(p[:4])) for p in el[7].tolist()}
+    assert len(on_cap) == pipe["around"] * (pipe.get("layers") or 0) or not hollow
+    assert len(on_cap) > 0 and all(tuple(sorted(f)) in bases for f in on_cap.tolist())

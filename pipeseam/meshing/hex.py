@@ -17,9 +17,10 @@ gmsh session:
   keyed by the wall nodes they come from, so solids of a run that share an end face
   share its nodes (conforming across the joint);
 * every other solid gets gmsh's tetrahedra (pyramids on its quadrangular faces),
-  conforming with the hex solids through the faces they share with the walls, not
-  through end caps (the caps' surface mesh is not the hexahedra's faces); with
-  ``only_hex`` they are left out.
+  conforming with the hex solids: an end cap shared with a tetrahedral solid gets the
+  hexahedra's end faces as its surface mesh before gmsh meshes the volume (a hollow
+  pipe's end ring then ends on the inner end loop's own nodes), and the faces shared
+  with pipe walls are the walls' quads; with ``only_hex`` they are left out.
 
 Each solid is one gmsh volume entity and one physical group ``solid<tag>`` (an element
 set per solid in ``.inp``); the quality is gmsh's ``minSJ`` (scaled Jacobian).
@@ -103,6 +104,9 @@ class _Solid:
     notes: list[str] = field(default_factory=list)
     info: dict = field(default_factory=dict)
     hexes: np.ndarray | None = None                              # provisional ids
+    snap: set = field(default_factory=set)                       # ends shared with tets
+    end_faces: dict = field(default_factory=dict)                # end -> (f, 4) ids
+    end_caps: dict = field(default_factory=dict)                 # end -> cap surfaces
 
 
 class _Nodes:
@@ -291,6 +295,7 @@ def _build_hollow(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size
     p = nodes.xyz(outer)                                     # (J, N, 3)
     nj, ni, _ = p.shape
     q = np.empty_like(p)
+    snapped: dict = {}
     if nj > 2:
         q[1:-1] = _inner_feet(gmsh, p[1:-1].reshape(-1, 3), inner_tags, inner_xyz,
                               node_surfaces, 2).reshape(nj - 2, ni, 3)
@@ -301,6 +306,11 @@ def _build_hollow(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size
         loop = min(loops, key=lambda lp: np.linalg.norm(nodes.xyz(lp).mean(axis=0) - cen))
         caps = [t for t in sol.caps
                 if set(tag_of_row[_surface_nodes(surf[t])].tolist()) & set(loop.tolist())]
+        sol.end_caps[e] = caps
+        if e in sol.snap:  # the inner loop's own nodes: the cap's mesh is shared
+            snapped[e] = _aligned(p[e], loop, nodes.xyz(loop))
+            q[e] = nodes.xyz(snapped[e])
+            continue
         curves = _end_curves(gmsh, caps, sol.wall_surfaces[i_])
         q[e] = _inner_feet(gmsh, p[e], loop, nodes.xyz(loop), {}, 1, curves)
     thick = np.linalg.norm(q - p, axis=2)
@@ -317,14 +327,42 @@ def _build_hollow(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size
                          f"thinner than the size {size:g}: {n_layers} layers")
     grid = np.empty((nj, ni, n_layers + 1), dtype=np.int64)
     grid[:, :, 0] = outer
+    rows = np.ones(nj, dtype=bool)
+    for e, tags in snapped.items():
+        grid[e, :, n_layers] = tags
     for k in range(1, n_layers + 1):
-        xyz = p + (q - p) * (k / n_layers)
-        keys = [("layer", int(t), k, n_layers) for t in outer.ravel().tolist()]
-        grid[:, :, k] = nodes.add(keys, xyz.reshape(-1, 3), sol.tag).reshape(nj, ni)
+        if k == n_layers:  # the snapped ends' inner nodes are the inner loop's own
+            for e in snapped:
+                rows[e] = False
+        xyz = (p + (q - p) * (k / n_layers))[rows]
+        keys = [("layer", int(t), k, n_layers) for t in outer[rows].ravel().tolist()]
+        grid[rows, :, k] = nodes.add(keys, xyz.reshape(-1, 3), sol.tag).reshape(-1, ni)
     sol.hexes = layered_hexes(grid)
+    for e in (0, -1):
+        g = grid[e]
+        g1 = np.roll(g, -1, axis=0)
+        sol.end_faces[e] = np.stack([g[:, :-1], g1[:, :-1], g1[:, 1:], g[:, 1:]],
+                                    axis=2).reshape(-1, 4)
     sol.info.update(layers=n_layers, around=ni, along=nj - 1)
     for e in (0, -1):
         done_rings[frozenset(outer[e].tolist())] = outer[e].tolist()
+
+
+def _aligned(ring_xyz: np.ndarray, loop: np.ndarray, loop_xyz: np.ndarray) -> np.ndarray:
+    """The nodes of ``loop`` matched one to one with the ring's points: the cyclic shift
+    and direction nearest them (the same count around, as the ring rule gives)."""
+    n = len(ring_xyz)
+    if len(loop) != n:
+        raise GridError(f"the inner end loop has {len(loop)} nodes, the outer {n}: "
+                        "its end face cannot be shared node for node")
+    best = None
+    for order in (np.arange(n), np.arange(n)[::-1]):
+        for s in range(n):
+            idx = np.roll(order, -s)
+            d = float(np.linalg.norm(loop_xyz[idx] - ring_xyz, axis=1).sum())
+            if best is None or d < best[0]:
+                best = (d, idx)
+    return np.asarray(loop)[best[1]]
 
 
 def _wall_quads(sol: _Solid, w: int, surf: dict, tag_of_row) -> np.ndarray:
@@ -358,6 +396,11 @@ def _build_rod(gmsh, sol: _Solid, nodes: _Nodes, surf: dict, tag_of_row, size: f
         keys = [("ogrid", key0, og.m1, og.m2, og.layers, int(d)) for d in others]
         ids[j, others] = nodes.add(keys, x[j, others], sol.tag)
     sol.hexes = np.hstack([ids[:-1][:, q].reshape(-1, 4), ids[1:][:, q].reshape(-1, 4)])
+    for e in (0, -1):
+        sol.end_faces[e] = ids[e][q]
+        ring = set(wall[e].tolist())
+        sol.end_caps[e] = [t for t in sol.caps
+                           if set(tag_of_row[_surface_nodes(surf[t])].tolist()) & ring]
     sol.info.update(around=ni, along=nj - 1, ogrid={"central": [og.m1, og.m2],
                                                    "layers": og.layers})
     for e in (0, -1):
@@ -413,6 +456,11 @@ def build_volumes(gmsh, nodes: np.ndarray, node_tags: np.ndarray, surfaces: list
     store = _Nodes(xyz_of_tag)
     done_rings: dict = {}
     notes: list[str] = []
+    tet_surfaces = set() if only_hex else {t for s in sols if not s.kind for t in s.surfaces}
+    for sol in sols:
+        if sol.kind == "hollow pipe" and set(sol.caps) & tet_surfaces:
+            sol.snap = {e for e in (0, -1) if _end_touches(sol, e, surf, tag_of_row,
+                                                          tet_surfaces)}
     for sol in _order([s for s in sols if s.kind]):
         try:
             if sol.kind == "hollow pipe":
@@ -434,9 +482,13 @@ def build_volumes(gmsh, nodes: np.ndarray, node_tags: np.ndarray, surfaces: list
     if hex_sols:
         gmsh.model.removeEntities([(3, s.tag) for s in hex_sols], recursive=False)
     tet_error = None
+    tet_surfaces = set() if only_hex else {t for s in tet_sols for t in s.surfaces}
+    cap_tags = _share_caps(gmsh, hex_sols, store, tet_surfaces)
     if tet_sols and only_hex:
         gmsh.model.removeEntities([(3, s.tag) for s in tet_sols], recursive=False)
     elif tet_sols:
+        gmsh.option.setNumber("Mesh.Renumber", 0)  # keep the tags the hexahedra refer to
+        gmsh.option.setNumber("Mesh.MeshOnlyEmpty", 1)  # the surfaces as they are
         try:
             gmsh.model.mesh.generate(3)
         except Exception as exc:  # gmsh's own failure on a solid: reported
@@ -444,14 +496,19 @@ def build_volumes(gmsh, nodes: np.ndarray, node_tags: np.ndarray, surfaces: list
     base = int(gmsh.model.mesh.getMaxNodeTag()) + 1
     new_xyz = np.vstack(store.new_xyz) if store.new_xyz else np.zeros((0, 3))
     new_solid = np.asarray(store.new_solid, dtype=np.int64)
+    tag_of_new = base + np.arange(len(new_xyz))
+    for p, t in cap_tags.items():  # the nodes already in the shared end faces' meshes
+        tag_of_new[p] = t
     etag = int(gmsh.model.mesh.getMaxElementTag()) + 1
     for s in hex_sols:
         gmsh.model.addDiscreteEntity(3, s.tag, s.surfaces)
         mine = np.flatnonzero(new_solid == s.tag)
+        mine = mine[tag_of_new[mine] >= base]
         if len(mine):
-            gmsh.model.mesh.addNodes(3, s.tag, (base + mine).tolist(), new_xyz[mine].ravel().tolist())
+            gmsh.model.mesh.addNodes(3, s.tag, tag_of_new[mine].tolist(),
+                                     new_xyz[mine].ravel().tolist())
         h = s.hexes.copy()
-        h[h < 0] = base + (-1 - h[h < 0])
+        h[h < 0] = tag_of_new[-1 - h[h < 0]]
         tags = np.arange(etag, etag + len(h))
         etag += len(h)
         gmsh.model.mesh.addElementsByType(s.tag, _HEX, tags.tolist(), h.ravel().tolist())
@@ -459,6 +516,62 @@ def build_volumes(gmsh, nodes: np.ndarray, node_tags: np.ndarray, surfaces: list
         if s.tag in hex_tags or not only_hex:
             gmsh.model.addPhysicalGroup(3, [s.tag], name=f"solid{s.tag}")
     return _collect(gmsh, sols, hex_tags, cad_volume, only_hex, tet_error, notes, size, layers)
+
+
+def _end_touches(sol: _Solid, e: int, surf: dict, tag_of_row, tet_surfaces: set) -> bool:
+    """Whether end ``e`` (0 or -1) of the solid's walls bounds a cap shared with a
+    tetrahedral solid."""
+    ring = set().union(*(set(g[e].tolist()) for g in sol.walls))
+    return any(set(tag_of_row[_surface_nodes(surf[t])].tolist()) & ring
+               for t in sol.caps if t in tet_surfaces)
+
+
+def _share_caps(gmsh, hex_sols: list[_Solid], store: _Nodes, tet_surfaces: set) -> dict:
+    """Give the end caps that hex solids share with tetrahedral ones the hexahedra's end
+    faces as their surface mesh (so gmsh's tetrahedra meet them through pyramids):
+    the cap's own mesh is cleared, the new nodes on it get tags now (before the
+    tetrahedra's); returns provisional index -> tag of those nodes."""
+    out: dict[int, int] = {}
+    nxt = int(gmsh.model.mesh.getMaxNodeTag()) + 1
+    etag = int(gmsh.model.mesh.getMaxElementTag()) + 1
+    for s in hex_sols:
+        for e, faces in s.end_faces.items():
+            caps = [t for t in s.end_caps.get(e, []) if t in tet_surfaces]
+            if not caps:
+                continue
+            if len(caps) == len(s.end_caps[e]) == 1:
+                owner = np.full(len(faces), caps[0])
+            else:  # a cap split in faces: each quad to the face holding its centre
+                ctr = store.xyz(faces).mean(axis=1)
+                owner = np.zeros(len(faces), dtype=np.int64)
+                for t in s.end_caps[e]:
+                    inside = [gmsh.model.isInside(2, t, c.tolist()) > 0 for c in ctr]
+                    owner[np.asarray(inside) & (owner == 0)] = t
+                if (owner == 0).any():
+                    s.notes.append(f"solid {s.tag}: an end face shared with a tetrahedral "
+                                   "solid could not take the hexahedra's faces")
+                    continue
+            for t in set(owner.tolist()) & tet_surfaces:  # (clear() would make gmsh
+                gmsh.model.mesh.removeElements(2, t)        # mesh all surfaces again)
+            for t in sorted(set(owner.tolist())):
+                if t not in tet_surfaces:
+                    continue
+                f = faces[owner == t]
+                new = sorted({int(i) for i in f.ravel() if i < 0 and -1 - i not in out})
+                tags = list(range(nxt, nxt + len(new)))
+                nxt += len(new)
+                out.update({-1 - i: tg for i, tg in zip(new, tags, strict=True)})
+                if new:
+                    gmsh.model.mesh.addNodes(2, t, tags, store.xyz(np.array(new)).ravel().tolist())
+                conn = np.where(f < 0, 0, f)
+                neg = f < 0
+                conn[neg] = [out[-1 - i] for i in f[neg].tolist()]
+                gmsh.model.mesh.addElementsByType(t, 3, list(range(etag, etag + len(f))),
+                                                  conn.ravel().tolist())
+                etag += len(f)
+            s.info["shared_end_faces"] = sorted(set(s.info.get("shared_end_faces", []))
+                                                | set(owner.tolist()))
+    return out
 
 
 def _orientation_perm(x: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -523,11 +636,17 @@ def _collect(gmsh, sols: list[_Solid], hex_tags: set[int], cad_volume: dict, onl
     types = {t: len(v) for t, v in elements.items()}
     q_all = np.concatenate(list(quality.values())) if quality else np.zeros(0)
     hex_q = quality.get(_HEX, np.zeros(0))
-    tets_near_caps = _tets_on_caps(sols, hex_tags, only_hex)
+    shared = sorted({t for s in sols for t in s.info.get("shared_end_faces", [])})
+    tets_near_caps = [v for v in _tets_on_caps(sols, hex_tags, only_hex)
+                      if not set(shared) >= (set(next(s for s in sols if s.tag == v).surfaces)
+                                             & {t for s in sols if s.tag in hex_tags
+                                                for t in s.caps})]
+    if shared:
+        notes.append(f"end face(s) {shared} shared by hex and tetrahedral solids carry the "
+                     "hexahedra's faces: conforming there (pyramids)")
     if tets_near_caps:
         notes.append(f"solid(s) {tets_near_caps} (tetrahedra) share an end face with a hex "
-                     "solid: not conforming there (the hexahedra do not use the end face's "
-                     "surface mesh)")
+                     "solid that could not take the hexahedra's faces: not conforming there")
     walls = {t for s in sols if s.tag in hex_tags for w in s.wall_surfaces for t in w}
     touching = [s.tag for s in sols if s.tag not in hex_tags and walls & set(s.surfaces)]
     if touching and not only_hex:

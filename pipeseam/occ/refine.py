@@ -200,6 +200,23 @@ def _lattice(xmin: float, length: float, ymin: float, ymax: float, h: float) -> 
     return np.c_[x.ravel(), y.ravel()], hx
 
 
+def _clear_diametral(points: np.ndarray, chains: list[np.ndarray]) -> np.ndarray:
+    """Mask of the ``points`` outside every diametral circle of the chains' segments
+    (open ``(k, 2)`` point chains): with none inside, each segment is a Gabriel edge,
+    hence an edge of the Delaunay triangulation (long loop edges next to a fine
+    lattice otherwise go missing)."""
+    keep = np.ones(len(points), dtype=bool)
+    if not len(points):
+        return keep
+    a = np.vstack([c[:-1] for c in chains])
+    b = np.vstack([c[1:] for c in chains])
+    mid, rad = 0.5 * (a + b), 0.5 * np.linalg.norm(b - a, axis=1)
+    tree = cKDTree(points)
+    for hits in tree.query_ball_point(mid, rad * (1.0 + 1e-9)):
+        keep[hits] = False
+    return keep
+
+
 def _periodic_delaunay(pts: np.ndarray, length: float, x0: float, polygon: np.ndarray,
                        n_fixed: int, h: float, band: float | None):
     """A Delaunay triangulation periodic in x: the points wrapped into ``[x0, x0 + length)``,
@@ -376,6 +393,7 @@ def refine_face_mesh(
     if len(lat):
         dist, _ = tree.query(lat)
         lat = lat[dist > 0.6 * hx]
+        lat = lat[_clear_diametral(lat, strands)]
 
     nb = [len(n) for n in loops_old]
     bnd = np.vstack(xy_loops) * scale

@@ -81,6 +81,26 @@ def test_requested_size_is_respected():
     assert coarse.report["elements"] < 0.4 * rep["elements"]
 
 
+@pytest.mark.parametrize("volume", [False, True])
+def test_model_without_pipe_faces_is_meshed_and_says_so(volume):
+    """A box: no pipe face, so no seam and no pipe patch; every face is still meshed
+    (all quads, four-sided faces transfinite) and the report says why nothing is
+    structured; with ``volume`` the solid is tetrahedra, with the reason."""
+    import cadquery as cq
+
+    box = cq.Workplane().box(10.0, 20.0, 30.0).val()
+    res = mesh(box, size=3.0, volume=volume)
+    rep = res.report
+    assert rep["pipe"]["faces"] == 0 and rep["transfinite_patches"] == 0
+    assert rep["overall"]["quad_share"] == 1.0 and rep["overall"]["min_sicn"]["min"] > 0.9
+    assert any(n.startswith("no pipe faces") for n in rep["notes"])
+    assert len(rep["faces"]) == 6 and rep["conforming"]
+    if volume:
+        (solid,) = rep["volume"]["solids"]
+        assert not solid["hex"] and solid["kind"] == "tetrahedra: no pipe faces"
+        assert solid["tetrahedra"] > 0
+
+
 def test_gmsh_alone_anchor_runs():
     seam_report = meshed("hollow_pipe").seam_report
     res = mesh(fixture("hollow_pipe").shape, structured=False, seam_report=seam_report)

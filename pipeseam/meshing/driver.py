@@ -541,7 +541,7 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
     if not counts:
         return {}, []
     before = _around(sides, counts, inp_of)
-    if min(before.values()) >= st.min_around:
+    if not before or min(before.values()) >= st.min_around:  # no pipe face, or enough
         return counts, []
     per_face = {i: sum(inp_of[t] == i for t in sides) for i in before}
     least = {t: -(-st.min_around // per_face[inp_of[t]]) for t in sides}
@@ -697,6 +697,9 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
               "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}
+    if st.structured and not any(r == "pipe" for r in role):
+        report["notes"].append("no pipe faces: every face meshed as a free face (no seams, "
+                               "no structured pipe patches)")
     if volume is not None:
         report["volume"] = volume.report
         report["notes"].extend(volume.report["notes"])

@@ -35,6 +35,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from _tables import print_table  # noqa: E402
 
 from cad_fixtures import pipes  # noqa: E402
 
@@ -146,15 +149,6 @@ def _row(name: str, method: str, r: dict, size: float) -> tuple:
             f"{r['seconds']:.1f}")
 
 
-def _table(rows: list[tuple]) -> None:
-    widths = [max(len(str(x)) for x in col) for col in zip(HEAD, *rows, strict=True)]
-    fmt = "| " + " | ".join(f"{{:<{w}}}" for w in widths) + " |"
-    print(fmt.format(*HEAD))
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in rows:
-        print(fmt.format(*r))
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=float, default=0.5,
@@ -179,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         for method, r in res.items():
             rows.append(_row(f"{name} ({size:g})", method, r, size))
         print(f"{name}: done", file=sys.stderr, flush=True)
-    _table(rows)
+    print_table(HEAD, rows)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str))
     return 0

@@ -37,6 +37,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from _tables import print_table  # noqa: E402
 
 from cad_fixtures import FIXTURES  # noqa: E402
 from pipeseam.meshing import mesh  # noqa: E402
@@ -173,15 +176,6 @@ def alone_faces(shape) -> list:
     return faces_of(shape)
 
 
-def _table(head: tuple, rows: list[tuple]) -> None:
-    widths = [max(len(str(x)) for x in col) for col in zip(head, *rows, strict=True)]
-    fmt = "| " + " | ".join(f"{{:<{w}}}" for w in widths) + " |"
-    print(fmt.format(*head))
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in rows:
-        print(fmt.format(*r))
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", choices=("fixtures", "real", "all"), default="all")
@@ -201,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             r, reports[name] = bench(name, args.size_factor)
             rows += r
             print(f"  {name}: done", file=sys.stderr, flush=True)
-        _table(HEAD, rows)
+        print_table(HEAD, rows)
     if args.set in ("real", "all"):
         rows = []
         old = json.loads(Path(args.reuse_alone).read_text()) if args.reuse_alone else {}
@@ -212,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name}: done", file=sys.stderr, flush=True)
         if args.set == "all":
             print()
-        _table(REAL_HEAD, rows)
+        print_table(REAL_HEAD, rows)
     if args.json:
         Path(args.json).write_text(json.dumps(reports, indent=1, default=str))
     return 0

@@ -151,6 +151,24 @@ def test_inp_reads_back(case):
     assert nodes == len(np.unique(res.volume.hexahedra))
 
 
+def test_inp_reads_back_with_meshio(case):
+    """An independent reader (meshio's Abaqus reader) sees the same hexahedra, nodes and
+    element set, and the same volume."""
+    meshio = pytest.importorskip("meshio")
+    _, res, out, _, _ = case
+    m = meshio.read(out, file_format="abaqus")
+    assert [b.type for b in m.cells] == ["hexahedron"]
+    hexa = m.cells[0].data
+    assert len(hexa) == len(res.volume.hexahedra)
+    assert len(m.points) == len(np.unique(res.volume.hexahedra))
+    tag = res.report["volume"]["solids"][0]["volume"]
+    sets = {k.upper(): sum(len(c) for c in v) for k, v in m.cell_sets.items()}
+    assert sets[f"SOLID{tag}"] == len(hexa)  # the solid's set (gmsh adds one per block)
+    theirs = hex_volumes(m.points, hexa)  # positive and of pipeseam's own total volume
+    mine = hex_volumes(res.volume.nodes, res.volume.hexahedra)
+    assert (theirs > 0).all() and theirs.sum() == pytest.approx(mine.sum(), rel=1e-6)
+
+
 def test_msh_reads_back_with_gmsh(tmp_path):
     import gmsh
 

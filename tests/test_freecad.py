@@ -216,6 +216,29 @@ def test_gui_commands_offscreen(tmp_path):
         gui.LAST_PANEL.accept()
         OUT["edited"] = [made[0].Method, sorted({e["method"] for e in json.loads(
             made[0].ReportData)["faces"] if e["seams"] and e["role"] == "pipe"})]
+        # Hex mesh: registered, in the toolbar; a box is refused, the seamed run meshed
+        from PySide import QtGui
+        OUT["registered"] = [c in Gui.listCommands() for c in gui.COMMANDS]
+        bars = [b for b in Gui.getMainWindow().findChildren(QtGui.QToolBar)
+                if b.windowTitle() == "Pipe Seams"]
+        OUT["toolbar"] = [a.text() for b in bars for a in b.actions()]
+        hexcmd = gui.HexMeshCommand()
+        Gui.Selection.clearSelection()
+        OUT["hex_inactive_empty"] = hexcmd.IsActive()
+        Gui.Selection.addSelection(box)
+        n = len(doc.Objects)
+        Gui.runCommand("PipeSeams_HexMesh")
+        OUT["hex_box_unchanged"] = len(doc.Objects) == n and not gui.LAST_HEX_MESHES
+        gui.params().SetFloat("HexMeshSize", 1.5)
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(made[0])
+        OUT["hex_active"] = hexcmd.IsActive()
+        Gui.runCommand("PipeSeams_HexMesh")
+        OUT["hex"] = [[m.TypeId, m.Source.Name, m.Size, m.HexShare, m.FemMesh.HexaCount,
+                       m.FemMesh.VolumeCount, m.FemMesh.NodeCount,
+                       json.loads(m.ReportData)["nodes"]] for m in gui.LAST_HEX_MESHES]
+        OUT["hex_in_doc"] = [o.Name for o in doc.Objects if o.TypeId == "Fem::FemMeshObject"]
+        OUT["hex_view"] = [m.ViewObject is not None for m in gui.LAST_HEX_MESHES]
         Gui.Selection.clearSelection()
         Gui.Selection.addSelection(objs[1], ["Face1", "Face4"])
         OUT["axis_active"] = axis.IsActive()
@@ -237,10 +260,129 @@ def test_gui_commands_offscreen(tmp_path):
     assert out["src_visible"] is False
     assert out["edited"][0] == "edge" and out["edited"][1] and set(out["edited"][1]) <= {
         "edge", "dijkstra"}
+    assert all(out["registered"]) and "Hex mesh" in out["toolbar"]
+    assert out["hex_inactive_empty"] is False and out["hex_box_unchanged"] and out["hex_active"]
+    assert len(out["hex"]) == 1 and out["hex_in_doc"] == ["HexMesh"] and all(out["hex_view"])
+    typ, src, size, share, hexa, volumes, nodes, rep_nodes = out["hex"][0]
+    assert (typ, src, size, share) == ("Fem::FemMeshObject", "PipeSeams", 1.5, 1.0)
+    assert hexa == volumes > 1000 and nodes == rep_nodes  # the solid run: an O-grid rod
+    assert "Pipe Seams: Box: no hexahedra" in proc.stdout + proc.stderr
     assert out["axis_active"] and out["overlay"] == 1 and out["cleared"] == 0
-    assert out["objects_after_overlay"] == 5  # the overlay is not a document object
+    assert out["objects_after_overlay"] == 6  # the overlay is not a document object
     assert "no face of Box could be seamed" in proc.stdout + proc.stderr
     assert "Traceback" not in proc.stdout + proc.stderr
+
+
+# Volume of each hexahedron of FEM's mesh (six pyramids to the centre, node order as
+# FEM/SMESH keeps it), computed in FreeCAD from FemMesh.Nodes and getElementNodes.
+_FEM_HEX_VOLUMES = """
+import numpy as np
+def fem_hex_volumes(fem):
+    ids = sorted(fem.Nodes)
+    row = {n: i for i, n in enumerate(ids)}
+    x = np.array([tuple(fem.Nodes[n]) for n in ids])
+    h = np.array([[row[n] for n in fem.getElementNodes(e)] for e in fem.Volumes])
+    p = x[h]
+    ctr = p.mean(axis=1)
+    vol = np.zeros(len(p))
+    for f in ((0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)):
+        a, b, c, d = (p[:, v] for v in f)
+        fc = 0.25 * (a + b + c + d)
+        for u, w in ((a, b), (b, c), (c, d), (d, a)):
+            vol += np.einsum("ej,ej->e", np.cross(w - fc, u - fc), ctr - fc) / 6.0
+    return vol, x
+"""
+
+
+def test_hex_mesh_fem_object_headless(tmp_path):
+    """*Hex mesh* without the GUI: a seamed hollow elbow becomes a Fem::FemMeshObject
+    of hexahedra only, read back by FEM (.unv and .inp) with pipeseam's counts."""
+    pytest.importorskip("OCP")
+    from cad_fixtures.pipes import hex_pipe
+    from pipeseam.occ.io import write_shape
+
+    fx = hex_pipe("elbow", True)  # r 4 / 3, quarter arc R 10
+    write_shape(fx.shape, tmp_path / "elbow.brep")
+    out, proc = _run(_FEM_HEX_VOLUMES + textwrap.dedent("""
+        import FreeCAD, Part
+        from PipeSeams import feature, hexmesh, pipeseams_core as core
+        tmp = os.environ["TMPDIR_CASE"]
+        doc = FreeCAD.newDocument("H")
+        src = doc.addObject("Part::Feature", "Elbow")
+        src.Shape = Part.read(os.path.join(tmp, "elbow.brep"))
+        doc.recompute()
+        seams = feature.make_seams_feature(doc, src)
+        obj, rep = hexmesh.make_hex_mesh(doc, seams, size=0.8)
+        fem = obj.FemMesh
+        vol, x = fem_hex_volumes(fem)
+        bb = seams.Shape.BoundBox
+        OUT["unv"] = dict(type=obj.TypeId, fem=obj.isDerivedFrom("Fem::FemMeshObject"),
+                          hexa=fem.HexaCount, volumes=fem.VolumeCount, tetra=fem.TetraCount,
+                          pyramids=fem.PyramidCount, prisms=fem.PrismCount, nodes=fem.NodeCount,
+                          report=rep, text=obj.HexReport, share=obj.HexShare, size=obj.Size,
+                          source=obj.Source.Name, positive=int((vol > 0).sum()),
+                          negative=int((vol < 0).sum()), mesh_volume=float(abs(vol.sum())),
+                          solid_volume=seams.Shape.Volume,
+                          lo=x.min(axis=0).tolist(), hi=x.max(axis=0).tolist(),
+                          bb=[bb.XMin, bb.YMin, bb.ZMin, bb.XMax, bb.YMax, bb.ZMax],
+                          outside=sum(seams.Shape.distToShape(Part.Vertex(*p))[0] > 1e-6
+                                      and not seams.Shape.isInside(FreeCAD.Vector(*p), 1e-6, True)
+                                      for p in x[::7]))
+        inp, rep2 = hexmesh.make_hex_mesh(doc, src, size=0.8, fmt="inp", name="HexMeshInp")
+        OUT["inp"] = dict(hexa=inp.FemMesh.HexaCount, volumes=inp.FemMesh.VolumeCount,
+                          nodes=inp.FemMesh.NodeCount, report_nodes=rep2["nodes"])
+        path = os.path.join(tmp, "hex.FCStd")
+        doc.saveAs(path)
+        name = obj.Name
+        FreeCAD.closeDocument(doc.Name)
+        doc = FreeCAD.openDocument(path)
+        again = doc.getObject(name)
+        OUT["reopened"] = [again.FemMesh.HexaCount, again.FemMesh.NodeCount,
+                           json.loads(again.ReportData)["nodes"]]
+        box = doc.addObject("Part::Box", "Box")
+        doc.recompute()
+        names = sorted(o.Name for o in doc.Objects)
+        errors = []
+        for call in (lambda: hexmesh.make_hex_mesh(doc, box),
+                     lambda: hexmesh.make_hex_mesh(doc, again.Source, size=-1.0),
+                     lambda: hexmesh.make_hex_mesh(doc, again.Source, layers=0),
+                     lambda: hexmesh.hex_mesh_shape(Part.makeCircle(2.0))):
+            try:
+                call()
+                errors.append(None)
+            except core.PipeSeamsError as exc:
+                errors.append(str(exc))
+        OUT["bad"] = dict(errors=errors, unchanged=names == sorted(o.Name for o in doc.Objects))
+    """), tmp_path, env={"TMPDIR_CASE": str(tmp_path)})
+    u = out["unv"]
+    assert u["type"] == "Fem::FemMeshObject" and u["fem"] and u["source"] == "PipeSeams"
+    # hexahedra only, all oriented alike (none inverted or folded), pipeseam's counts
+    assert u["hexa"] == u["volumes"] == u["report"]["overall"]["hexahedra"] > 500
+    assert u["tetra"] == u["pyramids"] == u["prisms"] == 0
+    assert sorted([u["positive"], u["negative"]]) == [0, u["hexa"]]
+    assert u["nodes"] == u["report"]["nodes"]
+    assert u["share"] == u["report"]["overall"]["hex_share"] == 1.0 and u["size"] == 0.8
+    assert u["report"]["overall"]["min_sj"]["min"] >= 0.7
+    assert "100.0%" in u["text"] and "hollow pipe" in u["text"]
+    # the mesh fills the solid: volume within the facets' chord error, nodes inside it
+    assert abs(u["mesh_volume"] - u["solid_volume"]) < 0.03 * u["solid_volume"]
+    solid_mesh_volume = u["report"]["solids"][0]["mesh_volume"]
+    assert abs(u["mesh_volume"] - solid_mesh_volume) < 1e-6 * solid_mesh_volume
+    # the elbow: r 4 around a quarter arc R 10 from the origin (along z) to (10, 0, 10)
+    assert np.allclose(u["lo"], [-4, -4, 0], atol=0.05) and np.allclose(u["hi"], [10, 4, 14], atol=0.05)
+    assert all(a >= b - 1e-6 for a, b in zip(u["lo"], u["bb"][:3], strict=True))
+    assert all(a <= b + 1e-6 for a, b in zip(u["hi"], u["bb"][3:], strict=True))
+    assert u["outside"] == 0
+    # .inp through FEM's Abaqus reader: the same mesh (the unseamed source, seamed by pipeseam)
+    i = out["inp"]
+    assert i["hexa"] == i["volumes"] == u["hexa"] and i["nodes"] == i["report_nodes"] == u["nodes"]
+    assert out["reopened"] == [u["hexa"], u["nodes"], u["nodes"]]
+    errs = out["bad"]["errors"]
+    assert all(errs), errs
+    assert "no hexahedra" in errs[0] and "size must be positive" in errs[1]
+    assert "layers" in errs[2] and "no solid" in errs[3]
+    assert out["bad"]["unchanged"]
+    assert "hex mesh: Elbow (seams)" in proc.stdout and "Traceback" not in proc.stdout + proc.stderr
 
 
 def _hausdorff(a: np.ndarray, b: np.ndarray) -> float:

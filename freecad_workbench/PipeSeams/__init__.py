@@ -1,8 +1,9 @@
 """FreeCAD addon *Pipe Seams*: axially aligned seams on pipe faces, from FreeCAD.
 
 ``pipeseams_core`` (finding pipeseam and OCP, passing shapes, running, reporting),
-``feature`` (the parametric document object), ``axis_overlay`` (the overlay's geometry)
-and ``samples`` (small pipe models) need no GUI; ``gui`` holds the commands, the task
+``feature`` (the parametric document object), ``axis_overlay`` (the overlay's geometry),
+``hexmesh`` (pipeseam's hexahedral mesh as a ``Fem::FemMeshObject``) and ``samples``
+(small pipe models) need no GUI; ``gui`` holds the commands, the task
 panel, the view provider and the Coin overlay; ``launch`` starts FreeCAD from plain
 Python (tests, examples).
 """

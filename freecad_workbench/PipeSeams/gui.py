@@ -26,10 +26,11 @@ from .pipeseams_core import (
     selection_targets,
 )
 
-__all__ = ["COMMANDS", "SeamsTaskPanel", "ViewProviderPipeSeams", "clear_overlays",
-           "overlay_nodes", "register_commands", "show_overlay"]
+__all__ = ["COMMANDS", "HexMeshCommand", "SeamsTaskPanel", "ViewProviderPipeSeams",
+           "clear_overlays", "overlay_nodes", "register_commands", "show_overlay"]
 
-COMMANDS = ("PipeSeams_AddSeams", "PipeSeams_ShowAxisField", "PipeSeams_ClearAxisField")
+COMMANDS = ("PipeSeams_AddSeams", "PipeSeams_ShowAxisField", "PipeSeams_ClearAxisField",
+            "PipeSeams_HexMesh")
 OVERLAY_NAME = "PipeSeamsAxisField"
 
 #: The task panel last opened (tests drive it: ``gui.LAST_PANEL.accept()``).
@@ -367,9 +368,61 @@ class ClearAxisFieldCommand:
             _error(f"Pipe Seams: {exc}")
 
 
+class HexMeshCommand:
+    """*Hex mesh*: a ``Fem::FemMeshObject`` with pipeseam's hexahedral mesh of each
+    selected object (a *Pipe Seams* feature or any object with solids).
+
+    The element size is the preference ``HexMeshSize`` (0, the default: pipeseam's
+    automatic size, 1/40 of the bounding-box diagonal); the layers through a hollow
+    pipe's wall the preference ``HexMeshLayers`` (0: from the size)."""
+
+    def GetResources(self) -> dict:
+        return {"Pixmap": icon("PipeSeams_HexMesh"), "MenuText": "Hex mesh",
+                "ToolTip": "Mesh the selected seamed object with hexahedra (pipe solids; "
+                           "tetrahedra elsewhere) and add it as a FEM mesh object"}
+
+    @staticmethod
+    def targets() -> list:
+        return [o for o, _ in _selection() if o.Shape.Solids]
+
+    def IsActive(self) -> bool:
+        try:
+            return FreeCAD.ActiveDocument is not None and bool(self.targets())
+        except Exception:  # noqa: BLE001
+            return False
+
+    def Activated(self) -> None:
+        global LAST_HEX_MESHES
+        LAST_HEX_MESHES = []
+        try:
+            from .hexmesh import make_hex_mesh
+
+            objs = self.targets()
+            if not objs:
+                raise PipeSeamsError("select an object with solids (a seamed pipe) first")
+            ensure_pipeseam()
+            p = params()
+            size, layers = p.GetFloat("HexMeshSize", 0.0), p.GetInt("HexMeshLayers", 0)
+            for obj in objs:
+                try:
+                    made, _ = make_hex_mesh(obj.Document, obj, size=size or None,
+                                            layers=layers or None)
+                    LAST_HEX_MESHES.append(made)
+                except PipeSeamsError as exc:
+                    _error(f"Pipe Seams: {obj.Label}: {exc}; the document is unchanged")
+            if LAST_HEX_MESHES:
+                Gui.Selection.clearSelection()
+        except Exception as exc:  # noqa: BLE001 - never into the console as a traceback
+            _error(f"{exc}" if str(exc).startswith("Pipe Seams") else f"Pipe Seams: {exc}")
+
+
+#: The FEM mesh objects the last *Hex mesh* made (tests read them).
+LAST_HEX_MESHES: list = []
+
+
 def register_commands() -> None:
     """Register the commands with FreeCAD (once)."""
     for name, cmd in zip(COMMANDS, (AddSeamsCommand(), ShowAxisFieldCommand(),
-                                    ClearAxisFieldCommand()), strict=True):
+                                    ClearAxisFieldCommand(), HexMeshCommand()), strict=True):
         if name not in Gui.listCommands():
             Gui.addCommand(name, cmd)

@@ -216,14 +216,14 @@ def test_failed_face_has_empty_mesh_and_reason():
     from OCP.TopExp import TopExp
     from OCP.TopTools import TopTools_IndexedMapOfShape
 
-    from pipeseam.occ.tessellate import _GlobalIds, _mesh_face
+    from pipeseam.occ.tessellate import _mesh_face
 
     shape = cq.Workplane().box(1, 2, 3).val().wrapped
     BRepTools.Clean_s(shape)  # no triangulation at all
     emap, vmap = TopTools_IndexedMapOfShape(), TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, TopAbs_EDGE, emap)
     TopExp.MapShapes_s(shape, TopAbs_VERTEX, vmap)
-    fm = _mesh_face(0, faces_of(shape)[0], emap, vmap, _GlobalIds())
+    fm = _mesh_face(0, faces_of(shape)[0], emap, vmap)
     assert fm.is_empty and fm.error and fm.loops == []
     role = classify_face(fm, 1.0)
     assert role.role == "other" and "no mesh" in role.note

@@ -124,9 +124,9 @@ def test_exhaust_plain_step_write_changes_the_area_and_is_healed(tmp_path):
 def test_worker_measured_round_trip_is_the_same(name, changed, tmp_path, monkeypatch):
     """``jobs=2`` measures the shape in memory and the re-read faces in forked workers:
     the same heals, faces changed and areas as in one process."""
-    from pipeseam.occ import roundtrip
+    from pipeseam.occ import _pool
 
-    monkeypatch.setattr(roundtrip, "FORK_MIN_FACES", 1)  # workers for small models too
+    monkeypatch.setattr(_pool, "FORK_MIN_FACES", 1)  # workers for small models too
     shape = read_shape(REAL / f"{name}.step")
     one = write_checked(shape, tmp_path / "one.step")
     two = write_checked(shape, tmp_path / "two.step", jobs=2)

@@ -23,7 +23,7 @@ from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape
 
 from ._area import face_area
-from ._pool import pool
+from ._pool import pool, slices
 from .io import faces_of
 
 #: Total area of the re-read file must match the shape in memory to this (relative).
@@ -229,15 +229,10 @@ def _compare(ref: _Reference, back: TopoDS_Shape, out: _Outcome) -> None:
         _compare_in(ref, back, faces, out, workers)
 
 
-def _split(n: int, parts: int = 2) -> list[tuple[int, int]]:
-    cut = [round(k * n / parts) for k in range(parts + 1)]
-    return list(zip(cut[:-1], cut[1:], strict=True))
-
-
 def _compare_in(ref: _Reference, back: TopoDS_Shape, faces: list, out: _Outcome,
                 workers) -> None:
     jobs = [] if workers is None else [workers.submit(_screens_task, lo, hi)
-                                       for lo, hi in _split(len(faces))]
+                                       for lo, hi in slices(len(faces), 2)]
     analyzer = BRepCheck_Analyzer(back)
     out.valid = bool(analyzer.IsValid())
     out.checks = {} if out.valid else _failed_checks(back, analyzer)
@@ -259,7 +254,7 @@ def _compare_in(ref: _Reference, back: TopoDS_Shape, faces: list, out: _Outcome,
             changed.append(i)
     wait = ref.adaptive_later(changed)  # the reference's side in a worker, if any
     if workers is not None and len(changed) > 1:
-        parts = [changed[lo:hi] for lo, hi in _split(len(changed))]
+        parts = [changed[lo:hi] for lo, hi in slices(len(changed), 2)]
         got = [workers.submit(_adaptive_task, part) for part in parts]
         read = {i: r for part, j in zip(parts, got, strict=True)
                 for i, r in zip(part, j.result(), strict=True)}

@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
-__all__ = ["FORK_MIN_FACES", "background", "pool"]
+__all__ = ["FORK_MIN_FACES", "background", "model_jobs", "pool", "slices"]
 
 #: Fewest faces for which the model-wide steps (tessellation, classification, BRepCheck,
 #: the re-read check: about a millisecond per face each) are worth forking for: below
@@ -28,6 +28,18 @@ __all__ = ["FORK_MIN_FACES", "background", "pool"]
 FORK_MIN_FACES = 200
 
 _CONTEXT: Any = None  # what a forked worker sees (set by its initializer)
+
+
+def model_jobs(jobs: int, faces: int) -> int:
+    """``jobs`` for a step over all of a model's ``faces`` faces: 1 below
+    :data:`FORK_MIN_FACES`."""
+    return int(jobs) if faces >= FORK_MIN_FACES else 1
+
+
+def slices(n: int, parts: int) -> list[tuple[int, int]]:
+    """``parts`` (at least 1) contiguous ``(lo, hi)`` ranges covering ``range(n)``."""
+    parts = max(1, int(parts))
+    return [(k * n // parts, (k + 1) * n // parts) for k in range(parts)]
 
 
 def _can_fork() -> bool:

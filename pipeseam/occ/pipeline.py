@@ -17,7 +17,7 @@ import numpy as np
 from .._blas import one_blas_thread
 from ..errors import MeshError, SeamError, require
 from ._area import AreaCheck
-from ._pool import FORK_MIN_FACES, background, pool
+from ._pool import background, model_jobs, pool, slices
 from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
@@ -103,10 +103,6 @@ def _same_area(a: object, b: object, rel: float = 1e-6,
 
 def _is_valid(shape) -> bool:
     return bool(BRepCheck_Analyzer(shape).IsValid())
-
-
-def _is_valid_task(shape) -> bool:
-    return _is_valid(shape)
 
 
 def _start_vertex(fm: FaceMesh, loop: int, fraction: float = 0.25) -> int:
@@ -244,8 +240,7 @@ def _classify_task(ctx, lo: int, hi: int) -> list:
 def _classify(fms: list, size: float, jobs: int) -> list:
     """:func:`classify_faces`, in ``jobs`` slices side by side (the same roles)."""
     n = len(fms)
-    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] \
-        if n >= FORK_MIN_FACES else [(0, n)]
+    chunks = slices(n, model_jobs(jobs, n))
     with pool(jobs, (fms, size), len(chunks)) as workers:
         futs = [workers.submit(_classify_task, lo, hi) for lo, hi in chunks]
         return [r for f in futs for r in f.result()]
@@ -351,8 +346,7 @@ def run_pipeline(
         raise BRepError("the shape has no faces")
     t0 = time.perf_counter()
     # the input's BRepCheck in a worker while this process measures and merges
-    with background(jobs if len(faces_of(shape)) >= FORK_MIN_FACES else 1, shape,
-                    _is_valid_task) as checked:
+    with background(model_jobs(jobs, len(faces_of(shape))), shape, _is_valid) as checked:
         total = _area(shape, exact=False)
         merge = merge_split_surfaces(shape, lambda a, b: _same_area(a, b, scale=total)[0],
                                      checked.result)

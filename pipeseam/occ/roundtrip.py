@@ -52,7 +52,7 @@ from typing import Any
 
 from .._options import _file_mode
 from ..errors import require
-from ._pool import FORK_MIN_FACES, pool
+from ._pool import model_jobs, pool
 from .errors import BRepError
 from .io import _kind, faces_of, read_shape, to_topods, write_shape
 
@@ -278,8 +278,7 @@ def write_checked(shape: Any, path: str | os.PathLike, reference: Any = None, *,
     ref_shape = to_topods(reference) if reference is not None else shape
     ref_faces = faces_of(ref_shape)
     # a worker measures the shape in memory while this process writes and re-reads
-    if len(ref_faces) < FORK_MIN_FACES:  # module global: tests lower it
-        jobs = 1
+    jobs = model_jobs(jobs, len(ref_faces))
     with pool(min(int(jobs), 2), ref_faces, 2) as workers:
         ref = _Reference(ref_shape, valid, None if jobs <= 1 else workers, ref_faces)
         return _write_checked(ref, shape, path, heal, t0)

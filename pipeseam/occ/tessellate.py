@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import require
-from ._pool import FORK_MIN_FACES, pool
+from ._pool import model_jobs, pool, slices
 from .errors import BRepError
 from .io import faces_of, to_topods
 
@@ -199,18 +199,6 @@ def part_size(shape: TopoDS_Shape) -> float:
     return model_size(shape)
 
 
-class _GlobalIds:
-    """Model-wide node ids from keys (vertex, edge position, face interior)."""
-
-    def __init__(self) -> None:
-        self.ids: dict[tuple, int] = {}
-
-    def get(self, key: tuple) -> int:
-        if key not in self.ids:
-            self.ids[key] = len(self.ids)
-        return self.ids[key]
-
-
 def _empty(index: int, face: TopoDS_Face, stype: str, reason: str) -> FaceMesh:
     return FaceMesh(
         index=index,
@@ -308,15 +296,11 @@ def _label_loop(cyc: list[int], labels: dict, starts: dict[int, set[int]]) -> Lo
     return LoopInfo(nodes=np.array(cyc, dtype=np.int64), edges=edges, edge_nodes=edge_nodes)
 
 
-def _mesh_face(index, face, edge_map, vert_map, gids: _GlobalIds) -> FaceMesh:
+def _mesh_face(index, face, edge_map, vert_map) -> FaceMesh:
+    """The welded mesh of one face on its own (node ids numbered within the face)."""
     fm, keys = _mesh_face_local(index, face, edge_map, vert_map)
-    return _with_ids(fm, keys, gids)
-
-
-def _with_ids(fm: FaceMesh, keys: np.ndarray, gids: _GlobalIds) -> FaceMesh:
-    """``fm`` with its model-wide node ids (``keys``: see :func:`_mesh_face_local`)."""
     if not fm.is_empty:
-        fm.node_global = np.array([gids.get(tuple(k)) for k in keys.tolist()], dtype=np.int64)
+        fm.node_global = _global_ids([keys])[0]
     return fm
 
 
@@ -325,8 +309,8 @@ _ON_VERTEX, _ON_EDGE, _INTERIOR = 0, 1, 2
 
 
 def _global_ids(keys: list[np.ndarray]) -> list[np.ndarray]:
-    """Model-wide node ids from every face's node keys, numbered in order of first
-    appearance (face by face, node by node: what :class:`_GlobalIds` gives)."""
+    """Model-wide node ids from every face's node keys (one id per distinct key),
+    numbered in order of first appearance, face by face, node by node."""
     if not keys or sum(len(k) for k in keys) == 0:
         return [np.zeros(0, dtype=np.int64) for _ in keys]
     allk = np.vstack([k.reshape(-1, 3) for k in keys]).astype(np.int64) + [0, 1, 1]
@@ -535,9 +519,7 @@ def tessellate(
     TopExp.MapShapes_s(shape, TopAbs_EDGE, edge_map)
     vert_map = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, TopAbs_VERTEX, vert_map)
-    n = len(faces)
-    chunks = [(k * n // jobs, (k + 1) * n // jobs) for k in range(jobs)] \
-        if jobs > 1 and n >= FORK_MIN_FACES else [(0, n)]
+    chunks = slices(len(faces), model_jobs(jobs, len(faces)))
     # the faces' meshes in slices side by side (forked workers: the triangulations are
     # in their memory), their model-wide node ids here, in face order
     with pool(jobs, (faces, edge_map, vert_map, len(chunks) > 1), len(chunks)) as workers:

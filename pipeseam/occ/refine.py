@@ -200,6 +200,26 @@ def _lattice(xmin: float, length: float, ymin: float, ymax: float, h: float) -> 
     return np.c_[x.ravel(), y.ravel()], hx
 
 
+def _segment_samples(chains: list[np.ndarray], per: int = 5) -> np.ndarray:
+    """``per`` evenly spaced points on every segment of the open ``(k, 2)`` chains (a
+    segment's end is its successor's start), for distances to the loops."""
+    out = []
+    for c in chains:
+        seg = np.diff(c, axis=0)
+        out.extend(c[:-1] + f * seg for f in np.linspace(0.0, 1.0, per, endpoint=False))
+    return np.vstack(out)
+
+
+def _keep_clear(points: np.ndarray, spacing, chains: list[np.ndarray]) -> np.ndarray:
+    """Mask of the lattice ``points`` that may join the loop nodes: farther than 0.6 of
+    their ``spacing`` from every loop (``chains``) and outside every loop segment's
+    diametral circle (:func:`_clear_diametral`)."""
+    if not len(points):
+        return np.zeros(0, dtype=bool)
+    dist, _ = cKDTree(_segment_samples(chains)).query(points)
+    return (dist > 0.6 * np.asarray(spacing)) & _clear_diametral(points, chains)
+
+
 def _clear_diametral(points: np.ndarray, chains: list[np.ndarray]) -> np.ndarray:
     """Mask of the ``points`` outside every diametral circle of the chains' segments
     (open ``(k, 2)`` point chains): with none inside, each segment is a Gabriel edge,
@@ -383,17 +403,8 @@ def refine_face_mesh(
     ymax = float(max(c[:, 1].max() for c in sc))
     lat, hx = _lattice(x0, length, ymin, ymax, h)
     lat = lat[_inside(lat, polygon)] if len(lat) else lat
-    # distance to the loops: sample every loop segment densely (all the strands' periods)
-    dense = []
-    for c in strands:
-        seg = np.diff(c, axis=0)
-        for f in np.linspace(0.0, 1.0, 5, endpoint=False):
-            dense.append(c[:-1] + f * seg)
-    tree = cKDTree(np.vstack(dense))
-    if len(lat):
-        dist, _ = tree.query(lat)
-        lat = lat[dist > 0.6 * hx]
-        lat = lat[_clear_diametral(lat, strands)]
+    # clear of the loops (all the strands' periods)
+    lat = lat[_keep_clear(lat, hx, strands)]
 
     nb = [len(n) for n in loops_old]
     bnd = np.vstack(xy_loops) * scale

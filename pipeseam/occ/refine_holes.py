@@ -25,12 +25,14 @@ from .refine import (  # noqa: E402
     RefineError,
     _check_boundary,
     _inside,
+    _keep_clear,
     _lattice,
     _metric,
     _open_curve,
     _orient_like,
     _periodic_delaunay,
     _periodic_direction,
+    _segment_samples,
     _to_uv,
     _wrap_param,
     _wrapped_steps,
@@ -69,9 +71,7 @@ def _graded_lattice(x0: float, length: float, ymin: float, ymax: float, H: float
     levels.append(H)
     samples, owner = [], []
     for k, hp in enumerate(holes):
-        closed = np.vstack([hp, hp[:1]])
-        seg = np.diff(closed, axis=0)
-        pts = np.vstack([closed[:-1] + f * seg for f in np.linspace(0.0, 1.0, 4, endpoint=False)])
+        pts = _segment_samples([np.vstack([hp, hp[:1]])], 4)
         for shift in (-length, 0.0, length):
             samples.append(pts + [shift, 0.0])
             owner.append(np.full(len(pts), k))
@@ -162,11 +162,6 @@ def refine_holed_face(fm: FaceMesh, ends: tuple[int, int], *, first_id: int = 0)
     hole_copies = [hp + [k * length, 0.0] for hp in hole_polys for k in (-1, 0, 1)]
     ymin = float(min(c[:, 1].min() for c in sc))
     ymax = float(max(c[:, 1].max() for c in sc))
-    dense = []
-    for c in three + [np.vstack([hp, hp[:1]]) for hp in hole_copies]:
-        seg = np.diff(c, axis=0)
-        for f in np.linspace(0.0, 1.0, 5, endpoint=False):
-            dense.append(c[:-1] + f * seg)
     if h >= H / 2.0:
         lat, hx = _lattice(x0, length, ymin, ymax, h)
         local = np.full(len(lat), hx)
@@ -181,9 +176,8 @@ def refine_holed_face(fm: FaceMesh, ends: tuple[int, int], *, first_id: int = 0)
         if keep.any():
             keep &= ~_inside(lat, hp)
     lat, local = lat[keep], local[keep]
-    if len(lat):
-        dist, _ = cKDTree(np.vstack(dense)).query(lat)
-        lat = lat[dist > 0.6 * local]
+    # clear of the end loops and the holes (their copies a period either side too)
+    lat = lat[_keep_clear(lat, local, three + [np.vstack([hp, hp[:1]]) for hp in hole_copies])]
     nb = [len(n) for n in loops_old]
     bnd = np.vstack([xy[0], xy[1]] + [hp / scale for hp in hole_polys]) * scale
     n_fixed = len(bnd)

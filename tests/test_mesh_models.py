@@ -86,28 +86,32 @@ def test_annuli_transfinite_and_better_than_gmsh_alone():
 def test_plate_faces_no_worse_than_gmsh_alone():
     ours, alone = _ours_and_alone("pipe_on_plate_fillet")
     mine, ref = _face_min(ours), _face_min(alone)
-    discs = _discs(ours)
+    assert len(_discs(ours)) == 1  # the top cap
     for f in ours.report["faces"]:
-        if f["role"] != "pipe" and f["index"] not in discs:
+        if f["role"] != "pipe":
             assert mine[f["index"]] >= ref[f["index"]] - 0.01, f
 
 
 def _discs(res) -> set[int]:
-    """Input faces bounded by one loop that are meshed unstructured (end caps)."""
+    """Input faces bounded by one circle, split into a central block and four O-grid
+    blocks (end caps)."""
     return {f["index"] for f in res.report["faces"]
-            if f["role"] != "pipe" and f["loops"] == 1 and not f["structured"]
-            and f["index"] not in res.report["free_faces"]["transfinite"]}
+            if f["role"] != "pipe" and f["loops"] == 1 and len(f["surfaces"]) == 5
+            and f["index"] in res.report["free_faces"]["transfinite"]}
 
 
-@pytest.mark.xfail(strict=True, reason="disc end caps are meshed unstructured: a quad with "
-                   "two sides on the circle caps minSICN at about 0.43 with 14 around, "
-                   "where gmsh alone's disc pattern gives 0.85")
 def test_disc_end_caps_no_worse_than_gmsh_alone():
+    # 14 elements around: arcs of 3, 4, 3 and 4 elements, a 3 x 4 central block; the
+    # transfinite blocks give 0.81, smoothed 0.86 (gmsh alone: 0.85)
     ours, alone = _ours_and_alone("fused_bend")
     mine, ref = _face_min(ours), _face_min(alone)
     discs = _discs(ours)
     assert len(discs) == 2
-    assert all(mine[i] >= ref[i] - 0.01 for i in discs), [(mine[i], ref[i]) for i in discs]
+    assert all(mine[i] >= max(ref[i] - 0.01, 0.8) for i in discs), \
+        [(mine[i], ref[i]) for i in discs]
+    for i in discs:
+        ss = [s for s in ours.surfaces if s.input_face == i]
+        assert all(len(s.triangles) == 0 for s in ss) and sum(len(s.quads) for s in ss) == 40
 
 
 @functools.lru_cache(maxsize=None)

@@ -590,6 +590,11 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     gmsh.model.occ.synchronize()
     scale = float(np.ptp(cents, axis=0).max()) if len(cents) > 1 else 1.0
     face_of = _match_surfaces(gmsh, cents, areas, max(scale, h))
+    discs: dict = {}
+    if structured:  # disc end caps: a central block and four O-grid blocks
+        from pipeseam.meshing._discs import split_discs
+
+        face_of, discs = split_discs(gmsh, face_of, inp, patch, st)
     tags = sorted(face_of)
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
@@ -606,7 +611,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         sides = {t: patch_sides(gmsh, t, cuts) for t in patches}
         sides = {t: ps for t, ps in sides.items() if ps is not None}
         others = [t for t in tags if t not in sides]
-        free_quads = four_sided(gmsh, others, _cuts(gmsh, others, inp_of))
+        free_quads = {**four_sided(gmsh, [t for t in others if t not in discs],
+                                   _cuts(gmsh, others, inp_of)), **discs}
         ring = rings(gmsh, [t for t in others if t not in free_quads])
         lengths = {c: gmsh.model.occ.getMass(1, c)
                    for ps in [*sides.values(), *free_quads.values(), *ring.values()]
@@ -650,6 +656,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         remeshed = remesh_bad_faces(gmsh, free + inverted,
                                     {**free_quads, **{t: sides[t] for t in inverted}})
         patches = [t for t in patches if remeshed.get(t, {}).get("algorithm", 0) == 0]
+    if discs:
+        from pipeseam.meshing._discs import smooth_discs
+
+        smooth_discs(gmsh, {t: ps for t, ps in discs.items() if t in free_quads}, face_of)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()
     ntags = np.asarray(ntags, dtype=np.int64)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import numbers
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ import numpy as np
 from pipeseam import _options
 from pipeseam.errors import PipeseamError, require
 from pipeseam.meshing import quality as mq
+from pipeseam.meshing._blocks import block_sides, grade_spokes
 from pipeseam.meshing._free_faces import (
     ALTERNATIVES,
     even_boundary_counts,
@@ -411,6 +412,13 @@ def _mesh_model(gmsh, model, seam_report: dict, st: _Settings, out_tmp) -> MeshR
     """One gmsh session on ``model`` (written as BREP, read by gmsh)."""
     from pipeseam.occ.io import quiet_native_output, write_shape
 
+    holed = None
+    if st.structured:  # holed pipe faces cut into four-sided blocks (pipeseam.occ.blocks)
+        from pipeseam.occ.blocks import split_holed_faces
+
+        holed = split_holed_faces(model, seam_report, st.size)
+        model, seam_report, st = holed.shape, holed.seam_report, replace(
+            st, blocks=holed.blocks, spokes=holed.spokes)
     cents, areas = _face_props(model)
     inp, role, patch = _roles(seam_report, len(areas), st.structured)
     with tempfile.TemporaryDirectory(prefix="pipeseam_mesh_") as tmp:
@@ -419,7 +427,8 @@ def _mesh_model(gmsh, model, seam_report: dict, st: _Settings, out_tmp) -> MeshR
             gmsh.initialize(["", "-noenv"], interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            return _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, out_tmp)
+            res = _mesh_in_session(gmsh, brep, cents, areas, inp, role, patch, st, out_tmp)
+            return res if holed is None else holed.add_to(res) or res
         finally:
             gmsh.finalize()
 
@@ -483,6 +492,8 @@ class _Settings:
     volume: bool = False
     layers: int | None = None
     only_hex: bool = False
+    blocks: frozenset = frozenset()  # faces that are blocks of holed pipe faces
+    spokes: tuple = ()  # their O-grids' spokes (pipeseam.occ.blocks.HoledSplit)
 
 
 def _around(sides: dict, counts: dict[int, int], inp_of: dict[int, int]) -> dict[int, int]:
@@ -610,6 +621,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         cuts = _cuts(gmsh, patches, inp_of)
         sides = {t: patch_sides(gmsh, t, cuts) for t in patches}
         sides = {t: ps for t, ps in sides.items() if ps is not None}
+        sides.update(block_sides(gmsh, [t for t in patches if face_of[t] in st.blocks]))
         others = [t for t in tags if t not in sides]
         free_quads = {**four_sided(gmsh, [t for t in others if t not in discs],
                                    _cuts(gmsh, others, inp_of)), **discs}
@@ -630,6 +642,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         around = _around(sides, counts, inp_of)
         for c, n in {**free_counts, **counts}.items():
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        grade_spokes(gmsh, {t: sides[t] for t in patches if face_of[t] in st.blocks}, counts,
+                     st.spokes, 1e-3 * h)
         for t in patches:
             gmsh.model.mesh.setTransfiniteSurface(t, "Left", sides[t].corners)
         for t, ps in free_quads.items():
@@ -649,7 +663,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     if structured and st.relocate and patches:
         from pipeseam.meshing._structured import relocate_patches
 
-        moved = relocate_patches(gmsh, [sides[t] for t in patches], inp_of, cuts, h)
+        moved = relocate_patches(gmsh, [sides[t] for t in patches if face_of[t] not in st.blocks],
+                                 inp_of, cuts, h)
     remeshed: dict[int, dict] = {}
     if structured and st.remesh:
         inverted = [t for t in patches if not score_face(gmsh, t).no_inverted]

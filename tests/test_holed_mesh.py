@@ -117,14 +117,14 @@ def test_holed_faces_elements_around(name):
         assert 8 <= f["elements_around"] <= 60, f
 
 
-def test_many_close_holes_fall_back_with_a_note():
-    """30 holes 6 apart (r 1.6) at the default size (1.7): less than an element between
-    the boxes, no layout; the face is meshed as a free face (all quads, conforming) and
-    the report says why."""
+def test_many_small_holes_fall_back_with_a_note():
+    """30 holes (r 1.6) at the default size (1.7): a radius under 1.25 elements, no
+    layout; the face is meshed as a free face (all quads, conforming) and the report
+    says why."""
     res = meshed("tube_with_many_holes")
     (h,) = res.report["holed"]
     assert h["layout"] == "free" and h["holes"] == 30 and h["blocks"] == 0
-    assert "too close" in h["reason"]
+    assert "too small" in h["reason"]
     assert any("holed pipe face 0: no block layout" in n for n in res.report["notes"])
     assert res.report["conforming"]
     assert res.report["overall"]["quad_share"] == 1.0

@@ -7,19 +7,22 @@ pipe's axial and circumferential lines (the surface is closed round the pipe in 
 parameter and the end loops wind round in it: cylinders, cones, tori, surfaces of
 revolution, closed sweeps):
 
-* around each hole a box (a rectangle in the parameter plane, about 0.6 of the hole's
-  size away from it), its four corners joined to the hole by four spokes (straight in
-  the parameter plane): an O-grid of four blocks round the hole (more where a seam cut
-  already runs into the hole: it is one more spoke);
+* around each hole a box (a rectangle in the parameter plane, 0.6 of the hole's size
+  away from it, else 0.45 or 0.3 where that gives a layout), its four corners joined to
+  the hole by four spokes (straight in the parameter plane): an O-grid of four blocks
+  round the hole (more where a seam cut already runs into the hole: it is one more
+  spoke);
 * the box's sides continued as full lines: axial ones from end loop to end loop,
   circumferential ones all the way round (across the seam cuts), so that the rest of
   the face is a tensor grid of four-sided cells.
 
 Boxes whose intervals overlap along one direction are widened to their union (they
-share their lines).  No layout where two holes would share a box, two boxes would be
-less than an element apart (holes too close together), a box or a line would reach an
-end loop (hole too large or too near an end), or a seam cut would run through a box to
-no hole; such a face is left as it is (meshed as a free face, see
+share their lines).  No layout where a hole is small for the element size (radius
+under :data:`_SMALLEST` elements), two holes would share a box, two boxes would be less
+than an element apart or lopsided (holes too close together), a box would span more than
+half the circumference or a line would reach an end loop (hole too large or too near an
+end), a seam cut would run near an axial line or through a box to no hole, or a block
+would not be four-sided; such a face is left as it is (meshed as a free face, see
 :mod:`pipeseam.meshing.driver`).
 
 The cut is made with OCCT's splitter (``BRepAlgoAPI_Splitter``) on the whole shape, so
@@ -37,12 +40,21 @@ import numpy as np
 
 __all__ = ["HoledSplit", "split_holed_faces"]
 
-#: Box half size = hole half extent + MARGIN * the larger half extent of the hole.
-MARGIN = 0.6
+#: Box half size = hole half extent + margin * the larger half extent of the hole, with
+#: the first of these margins that gives a layout.
+MARGINS = (0.6, 0.45, 0.3)
+#: The smallest hole radius (half its smaller extent) for an O-grid, in element sizes
+#: (fuzzed drilled tubes: minSICN min >= 0.57 from 1.28 up, 0.12-0.40 at 1.12 and below).
+_SMALLEST = 1.25
+#: The largest ratio of a box's distances from its hole's centre to its four sides.
+_LOPSIDED = 1.6
 #: Around a loop: its parameter values cover all but less than this share of the period.
 _AROUND_GAP = 0.25
 #: A hole's box may span at most this share of the circumference.
 _MAX_BOX = 0.5
+#: Lines of the layout keep this many element sizes clear of end loops and seam cuts
+#: (a thinner strip of cells would get flat elements).
+_CLEAR = 0.75
 
 
 @dataclass
@@ -269,6 +281,8 @@ class _Hole:
     ca: np.ndarray   # (n, 2), c unwrapped round the hole
     vertices: list[int]
     centre: tuple[float, float] = (0.0, 0.0)
+    centre0: tuple[float, float] = (0.0, 0.0)  # as found (centre, ca: shifted by a layout)
+    ca0: np.ndarray | None = None
     half: tuple[float, float] = (0.0, 0.0)  # physical half extents (c, a)
     scale: tuple[float, float] = (1.0, 1.0)  # |dS/dc|, |dS/da| at the centre
     box: list[float] = field(default_factory=list)  # c_lo, c_hi, a_lo, a_hi
@@ -360,15 +374,32 @@ class _Face:
         c0, a0 = 0.5 * (lo + hi)
         sc, sa = self.s.metric(c0, a0)
         h.centre, h.scale = (float(c0), float(a0)), (sc, sa)
+        h.centre0, h.ca0 = h.centre, ca.copy()
         h.half = (0.5 * (hi[0] - lo[0]) * sc, 0.5 * (hi[1] - lo[1]) * sa)
         return h
 
     # ------------------------------------------------------------------ boxes
     def layout(self) -> None:
+        """Boxes and lines, with the first of :data:`MARGINS` that gives a layout."""
         if not self.holes:
             raise _NoLayout("no hole found among its loops")
+        if min(min(h.half) for h in self.holes) < _SMALLEST * self.size:
+            raise _NoLayout(f"a hole too small for the element size (radius under "
+                            f"{_SMALLEST} elements: its O-grid would have flat elements)")
+        first = None
+        for margin in MARGINS:
+            for h in self.holes:
+                h.centre, h.ca = h.centre0, h.ca0.copy()
+            try:
+                self._layout(margin)
+                return
+            except _NoLayout as exc:
+                first = first or exc
+        raise first
+
+    def _layout(self, margin: float) -> None:
         P = self.s.period
-        m = [MARGIN * max(h.half) for h in self.holes]
+        m = [margin * max(h.half) for h in self.holes]
         # circumferential: cut the circle in the middle of the largest free arc
         ivc = []
         for h, mm in zip(self.holes, m, strict=True):
@@ -398,6 +429,13 @@ class _Face:
             h.centre = (h.centre[0] + d, h.centre[1])
             h.ca[:, 0] += d
             h.box = [span_c[kc][0], span_c[kc][1], span_a[ka][0], span_a[ka][1]]
+        for h in self.holes:  # a box widened to its neighbours' must stay round its hole
+            (c0, a0), (sc, sa) = h.centre, h.scale
+            sides = np.array([(c0 - h.box[0]) * sc, (h.box[1] - c0) * sc,
+                              (a0 - h.box[2]) * sa, (h.box[3] - a0) * sa])
+            if sides.max() > _LOPSIDED * sides.min():
+                raise _NoLayout("holes too close together (a box shared along a row or "
+                                "column would be lopsided round its hole)")
         self.c_lines = sorted({x for s in span_c for x in s})
         self.a_lines = sorted({x for s in span_a for x in s})
         self._check_ends()
@@ -405,7 +443,7 @@ class _Face:
 
     def _check_ends(self) -> None:
         """The circumferential lines must stay clear of the end loops."""
-        clear = 0.25 * self.size
+        clear = _CLEAR * self.size
         sa = float(np.mean([h.scale[1] for h in self.holes]))
         for i in self.ends:
             a = self.cas[i][:, 1]
@@ -424,10 +462,10 @@ class _Face:
         only to end on its hole."""
         P = self.s.period
         sc = float(np.mean([h.scale[0] for h in self.holes]))
-        clear = 0.25 * self.size / sc
+        clear = _CLEAR * self.size / sc
         for k in self.cuts:
             e = self.emap.FindKey(k)
-            ca = np.array([self.s.ca(p, self.tol) for p in _samples(e, 24)])
+            ca = np.array([self.s.ca(p, self.tol) for p in _samples(e, 64)])
             ends = set(_vertices(e, self.vmap))
             for x in self.c_lines:
                 d = np.abs(np.mod(ca[:, 0] - x + 0.5 * P, P) - 0.5 * P)
@@ -628,8 +666,8 @@ def split_holed_faces(model, seam_report: dict, size: float) -> HoledSplit:
         Its seam report (per input face ``index``, ``role``, ``seams``, ``loops``,
         ``output_faces``).
     size : float
-        Element size: gaps between boxes below it are closed, lines keep a quarter of
-        it clear of end loops and seam cuts.
+        Element size: boxes must be at least this far apart, and lines keep
+        :data:`_CLEAR` of it clear of end loops and seam cuts.
 
     Returns
     -------
@@ -647,8 +685,16 @@ def split_holed_faces(model, seam_report: dict, size: float) -> HoledSplit:
               for f in seam_report["faces"]}
     report, notes, done, spokes = [], [], [], []
     shape = model
+    seen: dict[tuple, dict] = {}  # output faces -> entry (a face listed twice: once)
     for f in holed:
+        key = tuple(sorted(f["output_faces"]))
+        if key in seen:
+            report.append({**seen[key], "index": f["index"]})
+            if seen[key]["layout"] == "o-grid":
+                done.append(f["index"])
+            continue
         entry = {"index": f["index"], "holes": (f.get("loops") or 0) - 2}
+        seen[key] = entry
         try:
             emap, vmap = _index_map(shape, TopAbs_EDGE), _index_map(shape, TopAbs_VERTEX)
             face = _Face(shape, [TopoDS.Face_s(x) for x in groups[f["index"]]], emap, vmap,

@@ -125,7 +125,8 @@ def test_many_small_holes_fall_back_with_a_note():
     (h,) = res.report["holed"]
     assert h["layout"] == "free" and h["holes"] == 30 and h["blocks"] == 0
     assert "too small" in h["reason"]
-    assert any("holed pipe face 0: no block layout" in n for n in res.report["notes"])
+    assert any(n.startswith("holed pipe face 0 meshed as a free face: no block layout, a "
+                            "hole too small") for n in res.report["notes"])
     assert res.report["conforming"]
     assert res.report["overall"]["quad_share"] == 1.0
 

@@ -713,8 +713,8 @@ def split_holed_faces(model, seam_report: dict, size: float) -> HoledSplit:
             done.append(f["index"])
         except _NoLayout as exc:
             entry.update(layout="free", blocks=0, reason=str(exc))
-            notes.append(f"holed pipe face {f['index']}: no block layout ({exc}); meshed as "
-                         "a free face")
+            notes.append(f"holed pipe face {f['index']} meshed as a free face: no block "
+                         f"layout, {exc}")
         report.append(entry)
     if shape is model:
         return HoledSplit(model, seam_report, frozenset(), (), report, notes)

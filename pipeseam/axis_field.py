@@ -18,7 +18,8 @@ from pipeseam.cross_field import QUARTER, CrossField
 from pipeseam.errors import SeamError
 from pipeseam.mesh_topology import MeshTopology, cross, row_dot
 
-__all__ = ["AxisField", "relative_matchings", "axis_field", "loop_to_loop_path", "edge_ids"]
+__all__ = ["AxisField", "relative_matchings", "axis_field", "loop_to_loop_path", "edge_ids",
+           "parameter_axis", "parametric_axis"]
 
 
 @dataclass
@@ -172,3 +173,103 @@ def _orientation(topo: MeshTopology, loops: list[np.ndarray], axis: np.ndarray) 
     s = np.sign((gv * axis).sum(1))
     s[s == 0] = 1.0
     return s
+
+
+def parameter_axis(du: np.ndarray, dv: np.ndarray, normals: np.ndarray,
+                   hint: np.ndarray | None) -> np.ndarray | None:
+    """Axis direction from a surface's parameter directions: ``n x dS/dc``.
+
+    ``c`` is the circumferential parameter (whose isolines are the pipe's cross
+    sections on sweeps, surfaces of revolution, tori): the one of ``u``, ``v`` most
+    nearly orthogonal to ``hint`` (e.g. the principal axis field); the axis is
+    orthogonal to it in the tangent plane, exact on such surfaces whatever the sweep's
+    frame does.
+
+    Parameters
+    ----------
+    du, dv, normals : (k, 3) float
+        Surface derivatives and unit normals at k points.
+    hint : (k, 3) float or None
+        Approximate axis directions; None: no choice can be made (returns None).
+
+    Returns
+    -------
+    (k, 3) float or None
+        Unit vectors (sign arbitrary).
+    """
+    if hint is None or len(du) == 0:
+        return None
+
+    def unit(x):
+        return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300)
+
+    cu = np.abs(np.einsum("ij,ij->i", unit(du), hint)).mean()
+    cv = np.abs(np.einsum("ij,ij->i", unit(dv), hint)).mean()
+    return unit(np.cross(normals, du if cu < cv else dv))
+
+
+#: The parametric axis replaces the principal one when it is within this many degrees
+#: of it at 99 % of the vertices, and within :data:`PARAMETRIC_MAX_DEG` everywhere.
+PARAMETRIC_P99_DEG = 5.0
+PARAMETRIC_MAX_DEG = 15.0
+
+
+def parametric_axis(af: AxisField, frames, derivatives: tuple[np.ndarray, np.ndarray]
+                    ) -> tuple[AxisField, dict]:
+    """``af`` replaced by the surface's own axial direction (:func:`parameter_axis`)
+    where the surface's parameter lines are the pipe's sections and their orthogonal
+    trajectories, i.e. where that direction agrees with the principal field to within
+    a few degrees everywhere.
+
+    The principal directions are the theta-isolines of tubes of constant radius,
+    surfaces of revolution and canal surfaces, but not of a tube swept along a bent
+    axis with a varying radius: there the second fundamental form has a mixed term
+    ``~ r r' kappa`` and the principal lines drift about the axis by up to a few
+    degrees over the face.  A CAD surface knows its sections (a sweep's profile
+    parameter, a fillet's arcs), so its orthogonal trajectories are the seam's lines.
+
+    Parameters
+    ----------
+    derivatives : ((n, 3), (n, 3)) float
+        dS/du and dS/dv at the vertices; rows of NaN where unknown (e.g. the fill of
+        holes): those vertices take the average of their neighbours' directions,
+        repeated until it settles (the field continued smoothly into the fill).
+
+    Returns
+    -------
+    AxisField, dict
+        The field (``af`` itself when not replaced) and ``{"applied", "turn_p99_deg",
+        "turn_max_deg"}``.
+    """
+    du, dv = (np.asarray(d, dtype=float) for d in derivatives)
+    info: dict = {"applied": False, "turn_p99_deg": None, "turn_max_deg": None}
+    n = frames.normals
+    known = np.all(np.isfinite(du), axis=1) & np.all(np.isfinite(dv), axis=1)
+    known &= (np.linalg.norm(du, axis=1) > 0) & (np.linalg.norm(dv, axis=1) > 0)
+    if du.shape != n.shape or dv.shape != n.shape or known.sum() < 3:
+        return af, info
+    p = parameter_axis(du[known], dv[known], n[known], af.axis[known])
+    p -= (p * n[known]).sum(axis=1)[:, None] * n[known]
+    p /= np.maximum(np.linalg.norm(p, axis=1, keepdims=True), 1e-300)
+    p *= np.where((p * af.axis[known]).sum(axis=1) < 0, -1.0, 1.0)[:, None]
+    turn = np.degrees(np.arccos(np.clip((p * af.axis[known]).sum(axis=1), -1.0, 1.0)))
+    info["turn_p99_deg"] = round(float(np.percentile(turn, 99)), 3)
+    info["turn_max_deg"] = round(float(turn.max()), 3)
+    if info["turn_p99_deg"] > PARAMETRIC_P99_DEG or info["turn_max_deg"] > PARAMETRIC_MAX_DEG:
+        return af, info
+    axis = af.axis.copy()
+    axis[known] = p
+    if not known.all():  # unknown rows continue the field from their known neighbours
+        A = frames.topo.adjacency
+        for _ in range(100):
+            m = A @ axis
+            m -= (m * n).sum(axis=1)[:, None] * n
+            m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
+            step = float(np.abs(m[~known] - axis[~known]).max())
+            axis[~known] = m[~known]
+            if step < 1e-6:
+                break
+    psi = np.arctan2(row_dot(axis, frames.e2), row_dot(axis, frames.e1))
+    info["applied"] = True
+    return AxisField(axis=axis, circumferential=cross(n, axis), psi=psi,
+                     misalignment=af.misalignment, path=af.path, consistent=af.consistent), info

@@ -391,6 +391,10 @@ def solve_with_holes(
         validate_mesh(Vf, Ff)
     except MeshError as exc:
         raise MeshError(f"filling the face's {len(holes)} inner loops did not give an annulus: {exc}") from None
+    if kw.get("derivatives") is not None:  # the fill's vertices have none
+        pad = np.full((len(Vf) - len(V), 3), np.nan)
+        kw["derivatives"] = tuple(np.vstack([np.asarray(d, dtype=float), pad])
+                                  for d in kw["derivatives"])
     seam = solver(Vf, Ff, method, start, holes=False, **kw)
     V2, F2 = seam.mesh
     same = len(F2) == len(Ff) and np.array_equal(F2, Ff)

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeseam._blas import one_blas_thread
-from pipeseam.axis_field import AxisField, axis_field
+from pipeseam.axis_field import AxisField, axis_field, parametric_axis
 from pipeseam.cross_field import CrossField, FrameField
 from pipeseam.curvature import Curvature, principal_curvature
 from pipeseam.errors import MeshError, SeamError
@@ -46,6 +46,9 @@ class FieldResult:
     init : "curvature" or "boundary"
     singularities : singular triangle counts before each smoothing sweep and after the last
     curvature : Curvature
+    parametric : dict or None
+        With surface derivatives given: whether the surface's own axial direction
+        replaced the principal one (:func:`pipeseam.axis_field.parametric_axis`).
     """
 
     axis: AxisField | None
@@ -53,6 +56,7 @@ class FieldResult:
     singularities: list[int]
     curvature: Curvature
     umbilical: bool
+    parametric: dict | None = None
 
 
 @dataclass
@@ -72,6 +76,9 @@ class Seam:
     init : how the cross-field was initialised ("curvature" or "boundary")
     singularities : singular triangles before each smoothing sweep and after the last
     warnings : messages (also logged), e.g. that the contingency was used
+    parametric : the axis field is the CAD surface's own axial direction
+        (``derivatives`` given and consistent with the principal field), not the
+        principal one
     """
 
     polylines: list[np.ndarray]
@@ -84,6 +91,7 @@ class Seam:
     init: str = "curvature"
     singularities: list[int] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    parametric: bool = False
 
     def to_trimesh(self):
         """The seam's triangulation as a ``trimesh.Trimesh`` (for export: ``.export("face.ply")``).
@@ -107,6 +115,7 @@ def estimate_axis_field(
     max_sweeps: int = 5,
     polish: int = 5,
     umbilic_threshold: float = 0.2,
+    derivatives: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FieldResult:
     """Axis field of a 2-loop face (paper 4-6): curvature, cross-field, smoothing, splitting.
 
@@ -118,6 +127,11 @@ def estimate_axis_field(
         ``umbilic_threshold``, and also when the curvature field cannot be made singularity-free.
     max_sweeps : int, smoothing sweeps allowed to remove singularities (paper: 5)
     polish : int, extra data-weighted smoothing iterations that average out estimation noise
+    derivatives : ((n, 3), (n, 3)) float, optional
+        A CAD surface's dS/du and dS/dv at the vertices (NaN rows where unknown): where
+        its parameter lines are the pipe's sections and their orthogonal trajectories
+        (the axial direction from them within a few degrees of the principal one), that
+        direction is the axis field (:func:`pipeseam.axis_field.parametric_axis`).
     """
     if init not in INITS:
         raise ValueError(f"init must be one of {INITS}, got {init!r}")
@@ -147,7 +161,10 @@ def estimate_axis_field(
                 field_ = pol
         af = axis_field(field_, loops)
         if af.consistent:
-            return FieldResult(af, how, hist, curv, umbilical)
+            info = None
+            if derivatives is not None:
+                af, info = parametric_axis(af, frames, derivatives)
+            return FieldResult(af, how, hist, curv, umbilical, info)
     return FieldResult(None, order[-1], hist, curv, umbilical)
 
 
@@ -251,6 +268,7 @@ def solve_seam(
     max_sweeps: int = 5,
     holes: bool = True,
     end_loops: tuple[int, int] | None = None,
+    derivatives: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Seam:
     """Solve an axially aligned seam on a triangulated pipe face (2 loops, or more with holes).
 
@@ -287,6 +305,11 @@ def solve_seam(
     end_loops : (int, int), optional
         With holes: a vertex on each of the pipe's two end loops, when the caller knows
         them (a B-rep face's native seam joins its ends); default: the rule above.
+    derivatives : ((n, 3), (n, 3)) float, optional
+        The CAD surface's dS/du and dS/dv at the vertices, when the mesh comes from one
+        (:func:`estimate_axis_field`): where its parameter lines are the pipe's sections
+        and their orthogonal trajectories, the seam follows those (exact on sweeps whose
+        radius varies along a bend, where the principal lines drift a few degrees).
 
     Returns
     -------
@@ -302,7 +325,8 @@ def solve_seam(
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     V, F, topo = validate_mesh(vertices, faces, max_loops=None if holes else 2)
     if len(topo.loops) > 2:
-        kw = dict(init=init, weight=weight, anisotropy=anisotropy, max_sweeps=max_sweeps)
+        kw = dict(init=init, weight=weight, anisotropy=anisotropy, max_sweeps=max_sweeps,
+                  derivatives=derivatives)
         return solve_with_holes(solve_seam, V, F, topo, method, start, end_loops=end_loops, **kw)
     loops = list(topo.loops)
     if start is None:
@@ -323,7 +347,8 @@ def solve_seam(
         )
         log.warning(msg)
         warnings.append(msg)
-    fr = estimate_axis_field(topo, loops, init, max_sweeps=max_sweeps) if method != "dijkstra" else None
+    fr = (estimate_axis_field(topo, loops, init, max_sweeps=max_sweeps, derivatives=derivatives)
+          if method != "dijkstra" else None)
     axis = fr.axis.axis if fr is not None and fr.axis is not None else None
     used = method
     if method != "dijkstra" and axis is None:
@@ -362,4 +387,5 @@ def solve_seam(
         init=fr.init if fr is not None else "none",
         singularities=fr.singularities if fr is not None else [],
         warnings=warnings,
+        parametric=bool(fr is not None and fr.parametric and fr.parametric["applied"]),
     )

@@ -37,18 +37,15 @@ FOUND: dict[int, str] = {
          "corrected-Frenet frame (now swept by a rotation-minimising frame)",
     671: "hollow tube with radial holes: a loop piece kept its edge's whole B-spline "
          "pcurve, the STEP reader re-approximated it and face 11's area changed",
+    294: "law-swept tube of varying radius (1.29-1.96) along a bent spline: theta spread "
+         "3.06 degrees with the principal field (where the radius changes along a bend "
+         "the lines of curvature are not the lines of constant angle about the path); "
+         "now 0.33 degrees with the surface's own axial direction (parametric_axis)",
 }
 
 #: Known shortfalls of pipeseam, run and reported as strict xfails (not hidden): seed ->
 #: the failure measured.
-KNOWN: dict[int, str] = {
-    294: "law-swept tube of varying radius (1.29-1.96) along a bent spline: theta spread "
-         "3.06 degrees; the seam follows the surface's principal curvature lines (their "
-         "own drift about the path's frame, integrated from the surface, is 2.5-3.2 "
-         "degrees: where the radius changes along a bend, the lines of curvature are not "
-         "the lines of constant angle about the path)",
-}
-
+KNOWN: dict[int, str] = {}
 
 def _cases():
     return [pytest.param(s, id=f"seed{s}-{fuzz.plan(s)[0]}",

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeseam.axis_field import parameter_axis  # noqa: F401  (re-exported: the report's axis)
+
 __all__ = [
     "axis_alignment",
     "edge_use_counts",
@@ -197,37 +199,6 @@ def node_axis_on_edges(edges: np.ndarray, axis: np.ndarray) -> np.ndarray:
     sign = np.where(np.einsum("ij,ij->i", a0, a1) < 0, -1.0, 1.0)
     mid = a0 + sign[:, None] * a1
     return mid / np.maximum(np.linalg.norm(mid, axis=1, keepdims=True), 1e-300)
-
-
-def parameter_axis(du: np.ndarray, dv: np.ndarray, normals: np.ndarray,
-                   hint: np.ndarray | None) -> np.ndarray | None:
-    """Axis direction from the surface's parameter directions: ``n x dS/dc``.
-
-    ``c`` is the circumferential parameter (whose isolines are the pipe's cross
-    sections on sweeps, surfaces of revolution, tori): the one of ``u``, ``v`` most
-    nearly orthogonal to ``hint`` (e.g. the core's axis field); the axis is orthogonal
-    to it in the tangent plane, exact on such surfaces whatever the sweep's frame does.
-
-    Parameters
-    ----------
-    du, dv, normals : (k, 3) float
-        Surface derivatives and normals at the edge mid-points.
-    hint : (k, 3) float or None
-        Approximate axis directions; None: no choice can be made (returns None).
-
-    Returns
-    -------
-    (k, 3) float or None
-    """
-    if hint is None or len(du) == 0:
-        return None
-
-    def unit(x):
-        return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300)
-
-    cu = np.abs(np.einsum("ij,ij->i", unit(du), hint)).mean()
-    cv = np.abs(np.einsum("ij,ij->i", unit(dv), hint)).mean()
-    return unit(np.cross(normals, du if cu < cv else dv))
 
 
 def axis_alignment(nodes: np.ndarray, edges: np.ndarray, edge_axis: np.ndarray) -> dict:

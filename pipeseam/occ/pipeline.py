@@ -22,7 +22,7 @@ from .classify import FaceRole, classify_faces
 from .errors import BRepError
 from .io import faces_of, to_topods
 from .refine import DEFAULT_ANGULAR_DEFLECTION, RefineError, min_angles_deg, refine_face_mesh
-from .tessellate import FaceMesh, model_size, tessellate
+from .tessellate import FaceMesh, model_size, surface_derivatives, tessellate
 
 require("OCP", "cad")
 
@@ -211,7 +211,12 @@ def _solve_face(
     else:
         first, start = 0, _start_vertex(mesh, ends[0], fraction)
     end_vertices = tuple(int(mesh.loops[e].nodes[0]) for e in ends) if len(mesh.loops) > 2 else None
-    seam = solve_seam(V, F, method=method, start=start, end_loops=end_vertices)
+    derivatives = surface_derivatives(mesh)
+    if derivatives is not None and len(V) > len(mesh.vertices):  # the start put on a loop
+        pad = np.full((len(V) - len(mesh.vertices), 3), np.nan)
+        derivatives = tuple(np.vstack([d, pad]) for d in derivatives)
+    seam = solve_seam(V, F, method=method, start=start, end_loops=end_vertices,
+                      derivatives=derivatives)
     polys = [np.asarray(p, dtype=float) for p in seam.polylines]
     if len(polys) > 1:
         ev["portions"] = len(polys)
@@ -225,6 +230,7 @@ def _solve_face(
     ev.update(
         {
             "init": seam.init,
+            "axis_field": "parametric" if seam.parametric else "principal",
             "singularities": [int(s) for s in seam.singularities],
             "seam_warnings": list(seam.warnings),
         }

@@ -161,6 +161,37 @@ class FaceMesh:
         return len(self.vertices) - self.n_edges() + len(self.faces)
 
 
+#: Surface types whose parameter lines may not be lines of curvature of a pipe (sweeps
+#: with a varying radius along a bend): their derivatives go to the core's axis field.
+PARAMETRIC_TYPES = ("bspline", "offset", "other")
+
+
+def surface_derivatives(fm: FaceMesh) -> tuple[np.ndarray, np.ndarray] | None:
+    """dS/du and dS/dv of ``fm``'s surface at its vertices' ``uv`` (for the core's
+    :func:`pipeseam.axis_field.parametric_axis`); None for the surface types whose
+    parameter lines are lines of curvature anyway (planes, cylinders, cones, spheres,
+    tori, revolutions, extrusions), or when the ``uv`` do not give back the vertices
+    (within a tenth of the mean loop spacing: not the face's own parameters)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.gp import gp_Pnt, gp_Vec
+
+    if fm.surface_type not in PARAMETRIC_TYPES or fm.uv is None \
+            or len(fm.uv) != len(fm.vertices) or not len(fm.vertices):
+        return None
+    surf = BRepAdaptor_Surface(fm.face)
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    n = len(fm.uv)
+    out = np.empty((n, 9))
+    for i, (u, v) in enumerate(fm.uv.tolist()):
+        surf.D1(u, v, p, du, dv)
+        out[i] = (p.X(), p.Y(), p.Z(), du.X(), du.Y(), du.Z(), dv.X(), dv.Y(), dv.Z())
+    F = fm.faces
+    edge = np.linalg.norm(fm.vertices[F[:, 0]] - fm.vertices[F[:, 1]], axis=1)
+    if float(np.linalg.norm(out[:, :3] - fm.vertices, axis=1).max()) > 0.1 * float(edge.mean()):
+        return None
+    return out[:, 3:6], out[:, 6:9]
+
+
 def surface_type_name(face: TopoDS_Face) -> str:
     """The surface type of ``face`` as a short name (see :class:`FaceMesh`)."""
     return _SURFACE_NAMES.get(BRepAdaptor_Surface(face).GetType(), "other")

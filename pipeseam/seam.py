@@ -168,6 +168,22 @@ def estimate_axis_field(
     return FieldResult(None, order[-1], hist, curv, umbilical)
 
 
+def _check_derivatives(derivatives, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """``derivatives`` as two ``(n, 3)`` float arrays (NaN allowed), or MeshError."""
+    if derivatives is None:
+        return None
+    try:
+        du, dv = (np.asarray(d, dtype=float) for d in derivatives)
+    except (TypeError, ValueError):
+        raise MeshError("derivatives must be a pair (dS/du, dS/dv) of (n, 3) float arrays") from None
+    for name, d in (("dS/du", du), ("dS/dv", dv)):
+        if d.shape != (n, 3):
+            raise MeshError(f"derivatives: {name} has shape {d.shape}, the mesh has {n} vertices: expected ({n}, 3)")
+        if np.isinf(d).any():
+            raise MeshError(f"derivatives: {name} has infinite values (use NaN rows where unknown)")
+    return du, dv
+
+
 def _median_aspect(topo: MeshTopology) -> float:
     """Median over triangles of longest edge / its altitude (about 1.15 for equilateral)."""
     return float(np.median(topo.longest_side_sq / (2.0 * topo.face_areas)))
@@ -324,6 +340,7 @@ def solve_seam(
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     V, F, topo = validate_mesh(vertices, faces, max_loops=None if holes else 2)
+    derivatives = _check_derivatives(derivatives, len(V))
     if len(topo.loops) > 2:
         kw = dict(init=init, weight=weight, anisotropy=anisotropy, max_sweeps=max_sweeps,
                   derivatives=derivatives)

@@ -124,3 +124,12 @@ def test_cad_sweep_of_varying_radius_uses_its_parameters():
     outcome = fuzz.check_model(fx)
     assert outcome.ok, outcome
     assert outcome.spread_deg < 1.0
+
+
+@pytest.mark.parametrize("bad", ["x", (np.zeros((3, 3)), np.zeros((3, 3))), (np.zeros((5, 2)),),
+                                 lambda n: (np.full((n, 3), np.inf), np.zeros((n, 3)))])
+def test_bad_derivatives_are_named(swept, bad):
+    V, F, _, _ = swept
+    bad = bad(len(V)) if callable(bad) else bad
+    with pytest.raises(pipeseam.MeshError, match="derivatives"):
+        pipeseam.solve_seam(V, F, derivatives=bad)

@@ -602,7 +602,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     scale = float(np.ptp(cents, axis=0).max()) if len(cents) > 1 else 1.0
     face_of = _match_surfaces(gmsh, cents, areas, max(scale, h))
     discs: dict = {}
-    if structured:  # disc end caps: a central block and four O-grid blocks
+    if structured and not st.volume:  # disc end caps: a central block and four O-grid
+        # blocks (not for volumes: a rod's cap takes its O-grid's end faces)
         from pipeseam.meshing._discs import split_discs
 
         face_of, discs = split_discs(gmsh, face_of, inp, patch, st)

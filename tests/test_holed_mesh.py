@@ -142,3 +142,19 @@ def test_holes_on_a_finer_mesh_get_o_grids():
     assert f["irregular_interior"] == 4 * 30
     assert f["min_sicn"]["min"] >= 0.5
     assert res.report["conforming"]
+
+
+@pytest.mark.parametrize("name", HOLED)
+def test_bore_between_the_two_o_grids_does_not_twist(name):
+    """The hole's bore joins the outer and the inner wall's O-grids: its two loops are
+    cut into pieces alike, the pieces get the same counts one by one, and its grid runs
+    along its axis (the pipe faces' target: within 5 degrees), not twisted."""
+    res = meshed(name)
+    holed = {h["index"] for h in res.report["holed"]}
+    bores = [f for f in res.report["faces"] if f["role"] == "pipe" and f["loops"] == 2
+             and f["index"] not in holed]
+    assert bores, res.report["faces"]
+    for f in bores:
+        assert f["structured"] and f["irregular_interior"] == 0
+        assert f["axis_angle_deg"] <= 5.0, f
+        assert f["min_sicn"]["min"] >= 0.85, f

@@ -92,8 +92,27 @@ def patch_sides(gmsh, s: int, cuts: set[int]) -> PatchSides | None:
     return PatchSides(s, sides, corners)
 
 
-def _classes(patches: list[PatchSides]) -> dict[int, int]:
-    """Curve -> class root, linking the single curves of opposite sides."""
+#: Opposite sides of several curves each are linked curve by curve when their curves
+#: split the two sides at the same fractions of their lengths, to within this.
+MATCHING_SPLITS = 0.05
+
+
+def _matching(a: list[int], b: list[int], lengths: dict[int, float] | None) -> bool:
+    """Whether side ``a``'s curves and side ``b``'s, the latter taken backwards (opposite
+    sides run in opposite directions round a patch), split them alike."""
+    if lengths is None or len(a) != len(b) or len(a) < 2:
+        return False
+    fa = np.cumsum([lengths[c] for c in a])[:-1] / sum(lengths[c] for c in a)
+    fb = np.cumsum([lengths[c] for c in b[::-1]])[:-1] / sum(lengths[c] for c in b)
+    return bool(np.abs(fa - fb).max() <= MATCHING_SPLITS)
+
+
+def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
+             ) -> dict[int, int]:
+    """Curve -> class root, linking the single curves of opposite sides, and (with
+    ``lengths``) the curves of opposite sides that split alike one by one (a pipe face
+    between two holes' O-grids: its loops' pieces then carry the same nodes, so the
+    grid does not twist)."""
     parent: dict[int, int] = {}
 
     def find(c: int) -> int:
@@ -108,6 +127,9 @@ def _classes(patches: list[PatchSides]) -> dict[int, int]:
                 find(c)
             if len(p.sides[a]) == 1 and len(p.sides[b]) == 1:
                 parent[find(p.sides[a][0])] = find(p.sides[b][0])
+            elif _matching(p.sides[a], p.sides[b], lengths):
+                for ca, cb in zip(p.sides[a], p.sides[b][::-1], strict=True):
+                    parent[find(ca)] = find(cb)
     return {c: find(c) for c in list(parent)}
 
 
@@ -158,7 +180,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     """
     if rule not in ("balanced", "longest"):
         raise ValueError(f"rule must be 'balanced' or 'longest', got {rule!r}")
-    root = _classes(patches)
+    root = _classes(patches, lengths)
     members: dict[int, list[float]] = {}
     for c, r in root.items():
         members.setdefault(r, []).append(lengths[c])

@@ -122,6 +122,18 @@ def _parity_edges(uses: dict, counts: dict, groups: list[list[int]], sink: int) 
     return adj
 
 
+def _at_least_four(gmsh, uses: dict, counts: dict[int, int], fixed: dict[int, int]) -> None:
+    """Raise ``counts`` so that every face has at least four mesh edges round it: a
+    sliver bounded by two short curves (a lens where a small fillet meets a cone) would
+    get one element on each, a two-sided boundary that gmsh leaves unmeshed (a hole in
+    the mesh).  The curve with the longest elements is raised first."""
+    for u in uses.values():
+        free = [c for c in u if c in counts]
+        while free and sum(k * counts.get(c, fixed.get(c, 0)) for c, k in u.items()) < 4:
+            c = max(free, key=lambda c: gmsh.model.occ.getMass(1, c) / counts[c])
+            counts[c] += 1
+
+
 def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: float,
                          groups: list[list[int]] | None = None
                          ) -> tuple[dict[int, int], dict[int, int], list[int]]:
@@ -157,6 +169,7 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
         for c in u:
             if c not in fixed and c not in counts:
                 counts[c] = _start_count(gmsh, c, size)
+    _at_least_four(gmsh, uses, counts, fixed)
     every = {**counts, **fixed}
     parity = {s: sum(k * every.get(c, 0) for c, k in u.items()) % 2 for s, u in uses.items()}
     sink = -1

@@ -1,0 +1,34 @@
+"""Every face of a model carries elements (``pipeseam.mesh``): no holes in the mesh.
+
+The Inventor cylinder block (``tests/data/real``) has four lens-shaped slivers (0.04 mm²,
+two curves of 0.7 mm each where a small fillet meets a cone) at an element size of
+about 4 mm: one element per curve left them with a two-sided boundary that gmsh does
+not mesh, and the mesh was not conforming round them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("OCP")
+pytest.importorskip("gmsh")
+
+from pipeseam.meshing import mesh  # noqa: E402
+from pipeseam.occ import faces_of, read_shape  # noqa: E402
+from pipeseam.occ.tessellate import model_size  # noqa: E402
+
+BLOCK = Path(__file__).parent / "data" / "real" / "pyocc_cylinder_block.step"
+
+
+@pytest.mark.xdist_group("real_models")
+def test_slivers_are_meshed_and_the_block_conforms():
+    shape = read_shape(BLOCK)
+    res = mesh(shape, size=model_size(shape) / 60.0)
+    empty = [s.input_face for s in res.surfaces if len(s.quads) + len(s.triangles) == 0]
+    assert empty == []
+    assert {s.input_face for s in res.surfaces} == set(range(len(faces_of(shape))))
+    assert res.report["conforming"], res.report["nonconforming_edges"]
+    slivers = [f for f in res.report["faces"] if f["index"] in (0, 1, 2, 3)]
+    assert all(f["elements"] >= 1 and f["min_sicn"]["min"] > 0 for f in slivers), slivers

@@ -174,3 +174,53 @@ def test_assembly_shared_face_carries_one_mesh():
     edges = np.vstack([element_edges(s.quads, s.triangles) for s in res.surfaces])
     _, counts = edge_use_counts(edges)
     assert counts.min() == 2 and counts.max() == 4 and res.report["conforming"]
+
+
+def test_hexagon_split_mends_a_flat_pair_of_quads():
+    from pipeseam.meshing._free_faces import quad_quality, repaired
+
+    # a flat hexagon cut along its long diagonal: two thin trapezoids
+    x = np.array([(0, 0, 0), (1, -0.3, 0), (2, -0.3, 0), (3, 0, 0), (2, 0.3, 0), (1, 0.3, 0)],
+                 dtype=float)
+    quads = np.array([[0, 1, 2, 3], [3, 4, 5, 0]])
+    normal = np.array([0.0, 0.0, 1.0])
+    before = quad_quality(x, quads, normal).min()
+    x2, q2 = repaired(x, quads, lambda p: np.broadcast_to(normal, (len(p), 3)))
+    after = quad_quality(x2, q2, normal)
+    assert before < 0.35 and after.min() > before + 0.02 and np.all(after > 0)
+    # the same six boundary nodes, the same area
+    assert set(np.unique(q2)) >= set(range(6))
+
+    def area(xx, qq):
+        p = xx[qq]
+        return 0.5 * float(np.abs(np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])[:, 2]).sum())
+
+    assert area(x2, q2) == pytest.approx(area(x, quads))
+
+
+def test_smoothing_moves_only_free_nodes_and_lifts_the_worst_quad():
+    from pipeseam.meshing._free_faces import quad_quality, smoothed
+
+    g = np.linspace(0.0, 1.0, 5)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    x = np.c_[X.ravel(), Y.ravel(), np.zeros(25)]
+    ids = np.arange(25).reshape(5, 5)
+    quads = np.array([[ids[i, j], ids[i + 1, j], ids[i + 1, j + 1], ids[i, j + 1]]
+                      for i in range(4) for j in range(4)])
+    free = np.zeros(25, dtype=bool)
+    free[ids[1:-1, 1:-1].ravel()] = True
+    x[ids[2, 2]] += (0.18, 0.15, 0.0)  # one interior node pushed off
+    normal = np.array([0.0, 0.0, 1.0])
+    y, q0, q1 = smoothed(x, quads, normal, free)
+    assert q0 == pytest.approx(quad_quality(x, quads, normal).min())
+    assert q1 > q0 + 0.2 and q1 == pytest.approx(quad_quality(y, quads, normal).min())
+    assert np.array_equal(y[~free], x[~free])
+
+
+@pytest.mark.xdist_group("real_models")
+def test_real_model_free_faces_mended_and_smoothed():
+    # the worst quad of trimesh_featuretype (0.21) had three edges on a slot's boundary,
+    # none of its nodes free to move: mended by splitting it and its neighbour again
+    res = _real("trimesh_featuretype")
+    assert res.report["overall"]["min_sicn"]["min"] >= 0.3
+    assert res.report["conforming"] and res.report["overall"]["quad_share"] == 1.0

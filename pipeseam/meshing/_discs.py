@@ -11,7 +11,13 @@ ends) where that is possible; the central block's corners lie at :data:`RHO` of 
 radius towards the arc ends, and its sides are circular arcs bulging outwards by
 :data:`BULGE` degrees, so that all twelve angles at its corners are close to 120
 degrees.  All five blocks are returned as four-sided faces for the count solver (arcs
-opposite the central block's sides, the radial lines in one class).
+opposite the central block's sides, the radial lines in one class).  The split is
+first tried on the count solve alone (:func:`_keeps_counts`, the new curves not yet
+made) and checked again once made: where it would give the pipe patches other counts
+(fewer, or more than :data:`RAISE` more: e.g. a small pipe with 10 around whose disc
+wants 12, or counts along a pipe that drop because the discs alone lift it to
+``min_around``), the model is read again as it was and no disc is split.  After
+meshing, each disc's nodes but the circle's are smoothed (:func:`smooth_discs`).
 """
 
 from __future__ import annotations
@@ -19,6 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from pipeseam.meshing._free_faces import smoothed
 
 __all__ = ["BULGES", "RHOS", "SMOOTHING", "smooth_discs", "split_discs"]
 
@@ -28,11 +36,12 @@ RHOS = tuple(np.round(np.arange(0.35, 0.776, 0.025), 3))
 #: Degrees by which the central block's sides leave their chords at the corners, tried.
 BULGES = tuple(np.arange(0.0, 37.6, 2.5))
 
+#: How much more (a fraction; at least 2) a disc split may make the count solve give
+#: a pipe patch curve than it has without the split.
+RAISE = 0.2
+
 #: Laplacian smoothing passes over a split disc's nodes (the circle's stay).
 SMOOTHING = 60
-
-#: Passes of node-by-node improvement after the smoothing.
-CLIMB = 20
 
 
 def _boundary_curves(gmsh, s: int) -> list[int]:
@@ -78,9 +87,11 @@ def _disc(gmsh, s: int) -> dict | None:
 
 
 def _nodes(gmsh, disc: dict, counts: dict[int, int], size: float) -> list[tuple[float, bool]]:
-    """(angle, is a vertex) of the circle's nodes as they will be meshed, in order."""
+    """(angle, is a vertex) of the circle's nodes as they will be meshed, in order;
+    ``disc["on"]``: curve -> the indices of its nodes in that order."""
     c, e1, e2 = disc["centre"], disc["e1"], disc["e2"]
     out: dict[float, bool] = {}
+    keys: dict[int, list[float]] = {}
     for cv in disc["curves"]:
         n = counts.get(cv) or max(1, int(round(gmsh.model.occ.getMass(1, cv) / size)))
         (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, cv)
@@ -88,8 +99,14 @@ def _nodes(gmsh, disc: dict, counts: dict[int, int], size: float) -> list[tuple[
         for k, x in enumerate(xs.reshape(-1, 3)):
             a = math.atan2((x - c) @ e2, (x - c) @ e1) % (2 * math.pi)
             key = round(a, 9)
+            if key >= round(2 * math.pi, 9):  # the same as 0
+                key = 0.0
             out[key] = out.get(key, False) or k in (0, n)
-    return sorted(out.items())
+            keys.setdefault(cv, []).append(key)
+    nodes = sorted(out.items())
+    at = {k: i for i, (k, _) in enumerate(nodes)}
+    disc["on"] = {cv: {at[k] for k in ks} for cv, ks in keys.items()}
+    return nodes
 
 
 def _ends(nodes: list[tuple[float, bool]]) -> list[int] | None:
@@ -222,11 +239,12 @@ def _cut_lines(gmsh, disc: dict, angles: list[float], rho: float, bulge: float
 
 
 def _planned_counts(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool],
-                    st) -> dict[int, int]:
+                    st, blocks: dict | None = None):
     """The pipe patches' curve counts as the driver will solve them (without the free
     four-sided faces)."""
-    from pipeseam.meshing._patch_sides import patch_sides
-    from pipeseam.meshing.driver import _cuts, _solve_patch_counts
+    from pipeseam.meshing._free_faces import four_sided, rings
+    from pipeseam.meshing._patch_sides import PatchSides, patch_sides
+    from pipeseam.meshing.driver import _cuts, _solve_with_quads
 
     tags = sorted(face_of)
     patches = [t for t in tags if patch[face_of[t]]]
@@ -235,19 +253,111 @@ def _planned_counts(gmsh, face_of: dict[int, int], inp: list[int], patch: list[b
     sides = {t: patch_sides(gmsh, t, cuts) for t in patches}
     sides = {t: ps for t, ps in sides.items() if ps is not None}
     if not sides:
-        return {}
-    lengths = {c: gmsh.model.occ.getMass(1, c) for ps in sides.values()
+        return {}, None, {}
+    others = [t for t in tags if t not in sides]
+    quads = {**four_sided(gmsh, [t for t in others if t not in (blocks or {})],
+                          _cuts(gmsh, others, inp_of)), **(blocks or {})}
+    ring = rings(gmsh, [t for t in others if t not in quads])
+    lengths = {c: gmsh.model.occ.getMass(1, c)
+               for ps in [*sides.values(), *quads.values(), *ring.values()]
                for side in ps.sides for c in side}
-    counts, _ = _solve_patch_counts(sides, lengths, inp_of, st)
-    return counts
+    counts, _, kept = _solve_with_quads(sides, quads, lengths, inp_of, st, ring)
+    if quads and not kept:  # the driver's solve without the free four-sided faces
+        quads = {}
+
+    def sub(ps, pieces_of):
+        return PatchSides(ps.surface, [[q for c in side for q in pieces_of.get(c, [c])]
+                                       for side in ps.sides], ps.corners)
+
+    def solve(pieces_of, lengths_v, blocks):
+        sv = {t: sub(ps, pieces_of) for t, ps in sides.items()}
+        qv = {**{t: sub(ps, pieces_of) for t, ps in quads.items()}, **blocks}
+        rv = {t: sub(ps, pieces_of) for t, ps in ring.items()}
+        got, _, kept_v = _solve_with_quads(sv, qv, {**lengths, **lengths_v}, inp_of, st, rv)
+        return got if kept_v or not qv else {}
+
+    per_face: dict[int, list] = {}
+    for t, ps in sides.items():
+        per_face.setdefault(face_of[t], []).append(
+            tuple(sum(counts.get(c, 0) for c in side) for side in ps.sides))
+    return counts, solve, {k: sorted(v) for k, v in per_face.items()}
+
+
+def _virtual(d: dict, nodes: list, idx: list[int], next_id) -> tuple[dict, dict, list]:
+    """The split of disc ``d`` as curve ids not yet made (negative): circle curve ->
+    its pieces, piece or line -> (length, planned count or None), and the five
+    blocks' sides."""
+    from pipeseam.meshing._patch_sides import PatchSides
+
+    nn, r = len(nodes), d["radius"]
+    breaks = sorted({i for i, (_, v) in enumerate(nodes) if v} | set(idx))
+    pieces_of: dict[int, list[int]] = {}
+    info: dict[int, tuple[float, int | None]] = {}
+    arc_of_piece = {}
+    ends = sorted(idx)
+    for j, b0 in enumerate(breaks):
+        b1 = breaks[(j + 1) % len(breaks)]
+        span = (b1 - b0) % nn or nn
+        mid = {(b0 + k) % nn for k in range(span + 1)}
+        cv = next((cv for cv, on in d["on"].items() if mid <= on), None)
+        if cv is None:
+            return {}, {}, []
+        pid = next_id()
+        pieces_of.setdefault(cv, []).append(pid)
+        ang = (nodes[b1][0] - nodes[b0][0]) % (2 * math.pi) or 2 * math.pi
+        info[pid] = (r * ang, span)
+        arc_of_piece[pid] = next(k for k in range(4) if (b0 - ends[k]) % nn
+                                 < (ends[(k + 1) % 4] - ends[k]) % nn)
+    radial = [next_id() for _ in range(4)]
+    inner = [next_id() for _ in range(4)]
+    rho, b = d["rho"], math.radians(d["bulge"])
+    for t in radial:
+        info[t] = ((1 - rho) * r, None)
+    ang = [nodes[k][0] for k in ends]
+    for k, t in enumerate(inner):
+        da = (ang[(k + 1) % 4] - ang[k]) % (2 * math.pi)
+        chord = 2 * rho * r * math.sin(da / 2)
+        info[t] = (chord * (b / math.sin(b) if b > 0 else 1.0), None)
+    blocks = [PatchSides(next_id(), [[radial[k]], [p for p in arc_of_piece
+                                                   if arc_of_piece[p] == k],
+                                     [radial[(k + 1) % 4]], [inner[k]]], [])
+              for k in range(4)]
+    blocks.append(PatchSides(next_id(), [[t] for t in inner], []))
+    return pieces_of, info, blocks
+
+
+def _keeps_counts(plan, counts: dict[int, int], chosen: list) -> bool:
+    """Whether the count solve with the discs ``chosen`` split (``(disc, nodes, ends)``)
+    gives every pipe patch curve (a split circle curve: its pieces together) at least
+    the count it has without them and at most :data:`RAISE` more (else the discs
+    would change the pipe patches' meshes: counts along a pipe that fall where the
+    discs alone give the pipe enough elements around, counts that run away)."""
+    solve = plan
+    ids = iter(range(-1, -10 ** 9, -1))
+    pieces_of, info, blocks = {}, {}, []
+    for d, nodes, idx in chosen:
+        p, i, b = _virtual(d, nodes, idx, lambda: next(ids))
+        if not b:
+            return False
+        pieces_of.update(p)
+        info.update(i)
+        blocks += b
+    got = solve(pieces_of, {c: v[0] for c, v in info.items()}, {b.surface: b for b in blocks})
+    if not got:
+        return False
+    for c, n in counts.items():
+        m = sum(got.get(q, 0) for q in pieces_of[c]) if c in pieces_of else got.get(c, 0)
+        if not n <= m <= n + max(2, math.ceil(RAISE * n)):
+            return False
+    return True
 
 
 def _signature(gmsh, s: int) -> tuple[np.ndarray, float]:
     return np.asarray(gmsh.model.occ.getCenterOfMass(2, s)), gmsh.model.occ.getMass(2, s)
 
 
-def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool], st
-                ) -> tuple[dict[int, int], dict]:
+def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool], st,
+                brep) -> tuple[dict[int, int], dict]:
     """Split the disc end caps among the surfaces that are not pipe patches.
 
     Parameters
@@ -259,6 +369,9 @@ def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool]
     inp, patch : list
         Per model face: its input face, and whether it is a pipe patch.
     st : driver settings (``size``, ...)
+    brep : path
+        The model's file, read again (tags as before) when the split would change
+        the counts of the pipe patches after all (then no disc is split).
 
     Returns
     -------
@@ -272,8 +385,8 @@ def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool]
              for d in [_disc(gmsh, t)] if d is not None]
     if not discs:
         return face_of, {}
-    counts = _planned_counts(gmsh, face_of, inp, patch, st)
-    todo = []
+    counts, plan, before = _planned_counts(gmsh, face_of, inp, patch, st)
+    cands = []
     for d in discs:
         nodes = _nodes(gmsh, d, counts, st.size)
         idx = _ends(nodes)
@@ -281,7 +394,14 @@ def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool]
             angles = [nodes[k][0] for k in idx]
             arcs = [(idx[1] - idx[0]) % len(nodes), (idx[2] - idx[1]) % len(nodes)]
             d["rho"], d["bulge"] = _layout(angles, arcs, d["radius"], st)
-            todo.append((d, angles))
+            cands.append((d, nodes, idx))
+    if plan is not None and cands and not _keeps_counts(plan, counts, cands):
+        kept: list = []
+        for cand in cands:  # one by one: those that change no pipe patch's counts
+            if _keeps_counts(plan, counts, kept + [cand]):
+                kept.append(cand)
+        cands = kept
+    todo = [(d, [nodes[k][0] for k in idx]) for d, nodes, idx in cands]
     if not todo:
         return face_of, {}
     old = {t: (*_signature(gmsh, t), face_of[t]) for t in face_of}
@@ -299,7 +419,33 @@ def split_discs(gmsh, face_of: dict[int, int], inp: list[int], patch: list[bool]
         objects = [(3, v) for v in up] or [(2, d["surface"]) for d, _ in members]
         gmsh.model.occ.fragment(objects, tools)
     gmsh.model.occ.synchronize()
-    return _remap(gmsh, old, [d for d, _ in todo], face_of)
+    new_face_of, blocks = _remap(gmsh, old, [d for d, _ in todo], face_of)
+    if plan is None:
+        return new_face_of, blocks
+    after = _planned_counts(gmsh, new_face_of, inp, patch, st, blocks)[2]
+    if _close(before, after) and len(blocks) == 5 * len(todo):
+        return new_face_of, blocks
+    # the split changes the pipe patches' counts after all: the model as it was
+    gmsh.model.remove()
+    gmsh.model.add("pipeseam")
+    gmsh.model.occ.importShapes(str(brep))
+    gmsh.model.occ.synchronize()
+    return face_of, {}
+
+
+def _close(before: dict, after: dict) -> bool:
+    """Whether the pipe patches' side counts ``after`` (per model face, per patch)
+    are those ``before`` or at most :data:`RAISE` more."""
+    if set(before) != set(after):
+        return False
+    for k, rows in before.items():
+        if len(rows) != len(after[k]):
+            return False
+        for r0, r1 in zip(rows, after[k], strict=True):
+            if any(not n <= m <= n + max(2, math.ceil(RAISE * n))
+                   for n, m in zip(r0, r1, strict=True)):
+                return False
+    return True
 
 
 def _remap(gmsh, old: dict, discs: list[dict], face_of: dict[int, int]
@@ -349,73 +495,13 @@ def _remap(gmsh, old: dict, discs: list[dict], face_of: dict[int, int]
     return out, blocks
 
 
-def _per_quad(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Each quad's least signed inverse condition number at its corners (3-D, planar:
-    about gmsh's minSICN)."""
-    p = x[quads]
-    worst = np.full(len(quads), np.inf)
-    for k in range(4):
-        a, b = p[:, (k + 1) % 4] - p[:, k], p[:, k - 1] - p[:, k]
-        det = np.cross(a, b) @ normal
-        worst = np.minimum(worst, 2 * det / np.maximum((a ** 2).sum(1) + (b ** 2).sum(1),
-                                                       1e-300))
-    return worst
-
-
-def _icn(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> float:
-    return float(_per_quad(x, quads, normal).min())
-
-
-def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarray,
-           passes: int = CLIMB) -> tuple[np.ndarray, float]:
-    """Node by node, move each free node where the least quality of its quads is
-    largest (the mean of its neighbours, or a step along the plane's axes), if that is
-    better; returns the nodes and the least quality over all quads."""
-    x = x.copy()
-    at: dict[int, list[int]] = {}
-    for k, q in enumerate(quads):
-        for n in q:
-            at.setdefault(int(n), []).append(k)
-    nbrs = {n: np.unique(np.concatenate([quads[k] for k in ks])) for n, ks in at.items()}
-    e1 = np.cross(normal, [1.0, 0.0, 0.0])
-    if np.linalg.norm(e1) < 0.5:
-        e1 = np.cross(normal, [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
-    steps = np.array([e1, -e1, e2, -e2, e1 + e2, e1 - e2, -e1 + e2, -e1 - e2])
-    for _ in range(passes):
-        moved = False
-        pq = _per_quad(x, quads, normal)
-        low = np.zeros(len(x), dtype=bool)
-        low[quads[pq < pq.min() + 0.1].ravel()] = True
-        for n in np.flatnonzero(free & low):
-            qs = quads[at[int(n)]]
-            here = _icn(x, qs, normal)
-            nb = nbrs[int(n)]
-            h = float(np.min(np.linalg.norm(x[nb[nb != n]] - x[n], axis=1)))
-            cands = x[n] + 0.05 * h * steps
-            best_q, best_p = here, None
-            for p in cands:
-                old = x[n].copy()
-                x[n] = p
-                q = _icn(x, qs, normal)
-                x[n] = old
-                if q > best_q + 1e-9:
-                    best_q, best_p = q, p
-            if best_p is not None:
-                x[n] = best_p
-                moved = True
-        if not moved:
-            break
-    return x, _icn(x, quads, normal)
-
-
 def _smooth_one(gmsh, ts: list[int], iters: int) -> bool:
     """Laplacian smoothing of the blocks ``ts`` of one disc: every node but the
     circle's moves to the mean of its neighbours, in the disc's plane; the best of the
     passes (least quad corner quality) is kept if it is better than the transfinite
     grid.  The nodes on the cuts between blocks move too (the cuts are construction
-    lines inside one planar face).  True if the nodes were moved."""
+    lines inside one planar face); then node by node
+    (:func:`~pipeseam.meshing._free_faces.smoothed`).  True if the nodes were moved."""
     quads, uses = [], {}
     for t in ts:
         types, _, enodes = gmsh.model.mesh.getElements(2, t)
@@ -435,23 +521,8 @@ def _smooth_one(gmsh, ts: list[int], iters: int) -> bool:
     a, b = x[qi[:, 1]] - x[qi[:, 0]], x[qi[:, 3]] - x[qi[:, 0]]
     normal = np.cross(a, b).sum(0)
     normal /= np.linalg.norm(normal)
-    edges = np.vstack([qi[:, [k, (k + 1) % 4]] for k in range(4)])
-    edges = np.unique(np.sort(edges, axis=1), axis=0)
-    free = np.array([int(n) not in fixed for n in tags])
-    deg = np.bincount(edges.ravel(), minlength=len(tags)).astype(float)
-    start = best_q = _icn(x, qi, normal)
-    best = x
-    for _ in range(iters):
-        acc = np.zeros_like(x)
-        np.add.at(acc, edges[:, 0], x[edges[:, 1]])
-        np.add.at(acc, edges[:, 1], x[edges[:, 0]])
-        y = x.copy()
-        y[free] = acc[free] / deg[free, None]
-        x = y
-        qq = _icn(x, qi, normal)
-        if qq > best_q:
-            best_q, best = qq, x
-    best, best_q = _climb(best, qi, normal, free)
+    best, start, best_q = smoothed(x, qi, normal, np.array([int(n) not in fixed
+                                                            for n in tags]), iters)
     if best_q <= start + 1e-6:
         return False
     dims = {}
@@ -462,7 +533,7 @@ def _smooth_one(gmsh, ts: list[int], iters: int) -> bool:
         for n in gmsh.model.mesh.getNodes(1, c)[0]:
             dims[int(n)] = (1, c)
     for n, i in row.items():
-        if not free[i]:
+        if n in fixed:
             continue
         dim_tag = dims.get(n)
         par = (list(gmsh.model.getParametrization(*dim_tag, list(best[i])))

@@ -15,6 +15,15 @@ than necessary:
    elements or a low minSICN is meshed again with the other algorithms of
    :data:`ALTERNATIVES` (only that face: ``Mesh.MeshOnlyVisible``; its boundary nodes
    stay where they are, so the mesh stays conforming), and keeps the best.
+3. **Mended and smoothed.**  Last (:func:`improve_faces`), on each face below
+   :data:`IMPROVE_BELOW`: a quad below :data:`REPAIR_BELOW` and a neighbour are filled
+   in again another way where that is better (:func:`repaired`: e.g. the quads that
+   recombination leaves with three edges on a boundary, none of whose nodes can move),
+   then the interior nodes near the worst quads are smoothed (:func:`smoothed`:
+   Laplacian passes, then node-by-node steps, the least quality as the measure); the
+   nodes on curves stay, and the new mesh is kept only if gmsh's minSICN of the face
+   grows.  What this cannot lift is geometric: corners of a few degrees, curves much
+   shorter than the size next to long ones, sliver faces.
 """
 
 from __future__ import annotations
@@ -25,7 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["ALTERNATIVES", "TRANSFINITE", "FaceScore", "even_boundary_counts", "four_sided",
-           "refined_curves", "remesh_bad_faces", "rings", "score_face"]
+           "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
+           "improve_faces", "repaired", "smoothed"]
 
 #: gmsh element type numbers.
 _TRI, _QUAD = 2, 3
@@ -359,4 +369,305 @@ def four_sided(gmsh, faces: list[int], cuts: set[int], lo: float = 40.0, hi: flo
         angles = [_corner_angle(gmsh, p, curves) for p in ps.corners]
         if all(a is not None and lo <= a <= hi for a in angles):
             out[s] = ps
+    return out
+
+
+#: Laplacian passes and node-by-node passes of :func:`smoothed`.
+LAPLACE_PASSES, CLIMB_PASSES = 60, 20
+
+#: The worst quads of a face that :func:`smoothed` works around, at most.
+WORST_QUADS = 40
+
+
+def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Least signed inverse condition number at the corners of quads ``p`` (..., 4, 3),
+    the sign from ``normal`` (broadcast to (..., 3))."""
+    worst = None
+    for k in range(4):
+        a, b = p[..., (k + 1) % 4, :] - p[..., k, :], p[..., k - 1, :] - p[..., k, :]
+        det = ((a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]) * normal[..., 0]
+               + (a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]) * normal[..., 1]
+               + (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]) * normal[..., 2])
+        q = 2 * det / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
+        worst = q if worst is None else np.minimum(worst, q)
+    return worst
+
+
+def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Each quad's least signed inverse condition number at its corners, the sign from
+    ``normal`` (one vector, or one per quad): about gmsh's minSICN of a planar quad."""
+    return _corner_quality(x[quads], np.asarray(normal, dtype=float))
+
+
+#: The eight directions of a step of :func:`_climb` in a tangent plane (e1, e2).
+_DIRS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [1, -1], [-1, 1], [-1, -1]],
+                 dtype=float)
+
+
+def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarray,
+           passes: int, project=None) -> np.ndarray:
+    """Node by node, move each free node of the worst quads a small step (one of eight
+    directions in the plane) where the least quality of its quads is largest, while
+    that is better."""
+    x = x.copy()
+    at: dict[int, list[int]] = {}
+    for k, q in enumerate(quads):
+        for n in q:
+            at.setdefault(int(n), []).append(k)
+    nq = normal if normal.ndim == 2 else np.broadcast_to(normal, (len(quads), 3))
+    for _ in range(passes):
+        moved = False
+        pq = quad_quality(x, quads, nq)
+        low = np.zeros(len(x), dtype=bool)
+        worst = np.argsort(pq)[:WORST_QUADS]
+        low[quads[worst[pq[worst] < pq.min() + 0.1]].ravel()] = True
+        for n in np.flatnonzero(free & low):
+            ks = at[int(n)]
+            qs, ns = quads[ks], nq[ks]
+            nrm = ns.mean(0)
+            nrm /= np.linalg.norm(nrm)
+            e1 = np.cross(nrm, [1.0, 0.0, 0.0])
+            if np.linalg.norm(e1) < 0.5:
+                e1 = np.cross(nrm, [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(nrm, e1)
+            p = x[qs]
+            others = p[qs != n]
+            h = float(np.min(np.linalg.norm(others - x[n], axis=1)))
+            cand = x[n] + 0.05 * h * (_DIRS[:, :1] * e1 + _DIRS[:, 1:] * e2)
+            here = float(_corner_quality(p, ns).min())
+            trial = np.broadcast_to(p, (len(cand),) + p.shape).copy()
+            trial[:, qs == n] = cand[:, None, :]
+            qc = _corner_quality(trial, ns[None]).min(axis=1)
+            k = int(np.argmax(qc))
+            if qc[k] <= here + 1e-9:
+                continue
+            old = x[n].copy()
+            x[n] = cand[k] if project is None else project(int(n), cand[k])
+            if project is not None and float(_corner_quality(x[qs], ns).min()) <= here + 1e-9:
+                x[n] = old  # the step in the tangent plane, put back on the surface
+                continue
+            moved = True
+        if not moved:
+            break
+    return x
+
+
+def smoothed(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarray,
+             laplace: int = LAPLACE_PASSES, climb: int = CLIMB_PASSES, project=None
+             ) -> tuple[np.ndarray, float, float]:
+    """Nodes ``x`` of the quads ``quads`` (rows of ``x``) moved for a better least
+    quality (:func:`quad_quality`): Laplacian passes of the ``free`` nodes (the best
+    pass kept), then node-by-node steps.  ``project(row, point)`` puts a moved node back
+    on its surface.  Returns the nodes, the least quality before and after."""
+    edges = np.unique(np.sort(np.vstack([quads[:, [k, (k + 1) % 4]] for k in range(4)]),
+                              axis=1), axis=0)
+    deg = np.bincount(edges.ravel(), minlength=len(x)).astype(float)
+    free = free & (deg > 0)
+    start = best_q = float(quad_quality(x, quads, normal).min())
+    best, y = x, x
+    rows = np.flatnonzero(free)
+    for _ in range(laplace):
+        acc = np.zeros_like(y)
+        np.add.at(acc, edges[:, 0], y[edges[:, 1]])
+        np.add.at(acc, edges[:, 1], y[edges[:, 0]])
+        y = y.copy()
+        y[rows] = acc[rows] / deg[rows, None]
+        if project is not None:
+            for r in rows:
+                y[r] = project(int(r), y[r])
+        q = float(quad_quality(y, quads, normal).min())
+        if q > best_q:
+            best_q, best = q, y
+    best = _climb(best, quads, normal, free, climb, project)
+    return best, start, float(quad_quality(best, quads, normal).min())
+
+
+#: Quads below this (:func:`quad_quality`) are candidates for :func:`repaired`.
+REPAIR_BELOW = 0.35
+
+
+def _hexagon(q: np.ndarray, i: int, r: np.ndarray) -> list[int] | None:
+    """The six nodes around quads ``q`` and ``r`` sharing ``q``'s edge ``i``, in
+    ``q``'s orientation, starting at the end of that edge."""
+    a, b = int(q[i]), int(q[(i + 1) % 4])
+    k = next((k for k in range(4) if r[k] == b and r[(k + 1) % 4] == a), None)
+    if k is None:
+        return None
+    return [b, int(q[(i + 2) % 4]), int(q[(i + 3) % 4]), a, int(r[(k + 2) % 4]),
+            int(r[(k + 3) % 4])]
+
+
+def _hexagon_splits(h: list[int], c: int) -> list[list[list[int]]]:
+    """The other ways to fill hexagon ``h`` with quads: two by its other two long
+    diagonals, three around a new node ``c`` (two ways)."""
+    out = [[[h[j % 6], h[(j + 1) % 6], h[(j + 2) % 6], h[(j + 3) % 6]],
+            [h[(j + 3) % 6], h[(j + 4) % 6], h[(j + 5) % 6], h[j % 6]]] for j in (1, 2)]
+    for j in (0, 1):
+        out.append([[c, h[(j + 2 * k) % 6], h[(j + 2 * k + 1) % 6], h[(j + 2 * k + 2) % 6]]
+                    for k in range(3)])
+    return out
+
+
+def repaired(x: np.ndarray, quads: np.ndarray, normal, project=None, rounds: int = 50,
+             fixed_edges: set | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Quads ``quads`` (rows of ``x``) with the worst ones filled in again: a quad below
+    :data:`REPAIR_BELOW` and a neighbour across one of its edges make a hexagon, which
+    is split the best other way (by another diagonal, or into three quads round a new
+    node at its centre) when that lifts the least quality of the two.  This mends the
+    quads that recombination leaves with three edges on a face's boundary (then no
+    node of theirs can move).  ``normal(points)`` gives the surface normal near points;
+    ``fixed_edges`` (sorted row pairs) are never crossed (the face's curves, e.g. the
+    seam of a periodic face, whose two sides share nodes).  Returns the nodes (new ones
+    appended) and the quads."""
+    x, quads = x.copy(), [list(map(int, q)) for q in quads]
+    fixed_edges = fixed_edges or set()
+    tried: set[frozenset] = set()
+    nq = np.array(normal(x[np.asarray(quads)].mean(1)), dtype=float)
+    for _ in range(rounds):
+        qa = np.asarray(quads)
+        qq = quad_quality(x, qa, nq)
+        if qq.min() >= REPAIR_BELOW:
+            break
+        edge_of: dict[tuple[int, int], int] = {}
+        for k, q in enumerate(quads):
+            for i in range(4):
+                edge_of[(q[i], q[(i + 1) % 4])] = k
+        done = False
+        for k in np.argsort(qq):
+            if qq[k] >= REPAIR_BELOW:
+                break
+            q = qa[k]
+            best = None
+            for i in range(4):
+                kr = edge_of.get((int(q[(i + 1) % 4]), int(q[i])))
+                key = frozenset((k, kr, *q, *qa[kr])) if kr is not None else None
+                if kr is None or key in tried \
+                        or tuple(sorted((int(q[i]), int(q[(i + 1) % 4])))) in fixed_edges:
+                    continue
+                h = _hexagon(q, i, qa[kr])
+                if h is None or len(set(h)) != 6:
+                    continue
+                now = min(qq[k], qq[kr])
+                centre = x[h].mean(0)
+                if project is not None:
+                    centre = project(centre)
+                xc = np.vstack([x, centre])
+                n_h = nq[k] + nq[kr]
+                n_h = n_h / max(float(np.linalg.norm(n_h)), 1e-300)
+                for split in _hexagon_splits(h, len(x)):
+                    got = float(quad_quality(xc, np.asarray(split), n_h).min())
+                    if got > now + 0.02 and (best is None or got > best[0]):
+                        best = (got, k, kr, split, centre, n_h)
+                tried.add(key)
+            if best is not None:
+                _, k1, k2, split, centre, n_h = best
+                if any(len(x) in sq for sq in split):
+                    x = np.vstack([x, centre])
+                keep = [j for j in range(len(quads)) if j not in (k1, k2)]
+                quads = [quads[j] for j in keep] + split
+                nq = np.vstack([nq[keep], np.broadcast_to(n_h, (len(split), 3))])
+                tried = set()
+                done = True
+                break
+        if not done:
+            break
+    return x, np.asarray(quads, dtype=np.int64)
+
+
+#: The nodes :func:`improve_faces` moves: within this many rings of the quads less than
+#: :data:`NEAR_WORST` above the face's worst (of its :data:`WORST_QUADS` worst).
+RINGS, NEAR_WORST = 3, 0.2
+
+#: Faces whose minSICN is at least this are left as they are by :func:`improve_faces`.
+IMPROVE_BELOW = 0.8
+
+
+def _near_worst(quads: np.ndarray, q: np.ndarray, n: int) -> np.ndarray:
+    """Rows within :data:`RINGS` rings of quads of quality less than :data:`NEAR_WORST`
+    above the least (of the :data:`WORST_QUADS` worst)."""
+    near = np.zeros(n, dtype=bool)
+    worst = np.argsort(q)[:WORST_QUADS]
+    near[quads[worst[q[worst] < q.min() + NEAR_WORST]].ravel()] = True
+    for _ in range(RINGS):
+        near[quads[near[quads].any(axis=1)].ravel()] = True
+    return near
+
+
+def improve_faces(gmsh, faces: list[int], curved: bool = True
+                  ) -> dict[int, tuple[float, float]]:
+    """Mend and smooth the meshes of ``faces`` (all quads): :func:`repaired`, then
+    :func:`smoothed` (the interior nodes move, the nodes on the face's curves stay, so
+    the mesh stays conforming and the other faces are untouched); the new mesh is kept
+    only where gmsh's minSICN of the face grows and nothing is inverted.  Planar faces
+    are done in their plane, curved ones with every node put back on the surface.
+    Returns surface -> (minSICN before, after) for the faces changed."""
+    out = {}
+    for s in faces:
+        types, etags, enodes = gmsh.model.mesh.getElements(2, s)
+        if list(types) != [_QUAD]:
+            continue
+        before = score_face(gmsh, s)
+        if not before.no_inverted or before.min_sicn >= IMPROVE_BELOW:
+            continue
+        inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
+        q = np.asarray(enodes[0], dtype=np.int64).reshape(-1, 4)
+        tags, qi = np.unique(q, return_inverse=True)
+        qi = qi.reshape(-1, 4)
+        x0 = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags], dtype=float)
+        planar = gmsh.model.getType(2, s) == "Plane"
+        if not planar and not curved:
+            continue
+
+        def normal(points, s=s):
+            uv = gmsh.model.getParametrization(2, s, np.asarray(points).ravel().tolist())
+            return np.asarray(gmsh.model.getNormal(s, list(uv))).reshape(-1, 3)
+
+        def project(p, s=s):
+            return np.asarray(gmsh.model.getClosestPoint(2, s, list(map(float, p)))[0])
+
+        if planar:
+            n0 = normal(x0[qi[:1]].mean(1))[0]
+
+            def normal(points, n0=n0):  # noqa: F811 - one normal for a plane
+                return np.broadcast_to(n0, (len(points), 3))
+
+        row = {int(n): i for i, n in enumerate(tags)}
+        on_curves = set()
+        for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
+            ct, _, cn = gmsh.model.mesh.getElements(1, abs(c))
+            for e in np.asarray(cn[0] if len(ct) else [], dtype=np.int64).reshape(-1, 2):
+                if int(e[0]) in row and int(e[1]) in row:
+                    on_curves.add(tuple(sorted((row[int(e[0])], row[int(e[1])]))))
+        x1, q1 = repaired(x0, qi, normal, None if planar else project,
+                          fixed_edges=on_curves)
+        interior = np.r_[np.isin(tags, np.asarray(inner, dtype=np.int64)),
+                         np.ones(len(x1) - len(x0), dtype=bool)]
+        free = interior & _near_worst(q1, quad_quality(x1, q1, normal(x1[q1].mean(1))),
+                                      len(x1))
+        nq = normal(x1[q1].mean(1))
+        x2, _, after_q = smoothed(x1, q1, nq if not planar else nq[0], free,
+                                  project=None if planar else (lambda _r, p: project(p)))
+        start_q = float(quad_quality(x0, qi, normal(x0[qi].mean(1))).min())
+        if after_q <= start_q + 1e-6:
+            continue
+        new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
+                         + np.arange(len(x2) - len(x0))].astype(np.int64)
+        rows = np.flatnonzero(interior)
+        par = gmsh.model.getParametrization(2, s, x2[rows].ravel().tolist())
+        e_tags = list(map(int, etags[0]))
+        e_tags += list(range(gmsh.model.mesh.getMaxElementTag() + 1,
+                             gmsh.model.mesh.getMaxElementTag() + 1 + len(q1) - len(e_tags)))
+        gmsh.model.mesh.clear([(2, s)])
+        gmsh.model.mesh.addNodes(2, s, new_tags[rows].tolist(), x2[rows].ravel().tolist(),
+                                 list(par))
+        gmsh.model.mesh.addElementsByType(s, _QUAD, e_tags[:len(q1)],
+                                          new_tags[q1].ravel().tolist())
+        after = score_face(gmsh, s)
+        if after.min_sicn > before.min_sicn and after.no_inverted and after.no_triangles:
+            out[s] = (before.min_sicn, after.min_sicn)
+            continue
+        gmsh.model.mesh.clear([(2, s)])
+        gmsh.model.mesh.addNodes(2, s, list(inner), list(inner_x), list(inner_p))
+        gmsh.model.mesh.addElementsByType(s, _QUAD, list(etags[0]), list(enodes[0]))
     return out

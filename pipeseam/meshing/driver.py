@@ -606,7 +606,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         # blocks (not for volumes: a rod's cap takes its O-grid's end faces)
         from pipeseam.meshing._discs import split_discs
 
-        face_of, discs = split_discs(gmsh, face_of, inp, patch, st)
+        face_of, discs = split_discs(gmsh, face_of, inp, patch, st, brep)
     tags = sorted(face_of)
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
@@ -676,6 +676,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         from pipeseam.meshing._discs import smooth_discs
 
         smooth_discs(gmsh, {t: ps for t, ps in discs.items() if t in free_quads}, face_of)
+    if structured and st.remesh and not st.volume:  # free faces mended and smoothed
+        from pipeseam.meshing._free_faces import improve_faces
+
+        improve_faces(gmsh, free)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()
     ntags = np.asarray(ntags, dtype=np.int64)

@@ -106,25 +106,27 @@ def _around(nodes: np.ndarray, quads: np.ndarray) -> int | None:
     e = np.sort(np.stack([quads, np.roll(quads, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
     uniq, n = np.unique(e, axis=0, return_counts=True)
     bound = uniq[n == 1]
-    parent: dict[int, int] = {}
-
-    def find(a: int) -> int:
-        while parent.setdefault(a, a) != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for a, b in bound.tolist():
-        parent[find(a)] = find(b)
+    label = _components(bound)
     loops: dict[int, list[int]] = {}
-    for k, (a, _) in enumerate(bound.tolist()):
-        loops.setdefault(find(a), []).append(k)
+    for k, a in enumerate(bound[:, 0].tolist()):
+        loops.setdefault(int(label[a]), []).append(k)
     if len(loops) < 2:
         return None
     length = {r: float(np.linalg.norm(nodes[bound[ks, 0]] - nodes[bound[ks, 1]], axis=1).sum())
               for r, ks in loops.items()}
     two = sorted(loops, key=lambda r: -length[r])[:2]
     return min(len(loops[r]) for r in two)
+
+
+def _components(pairs: np.ndarray) -> np.ndarray:
+    """Connected-component label of every id up to ``pairs.max()``, ``pairs`` (k, 2)
+    the links (scipy's ``connected_components`` on them)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = int(pairs.max()) + 1 if len(pairs) else 0
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
 
 
 class _NoLayout(Exception):
@@ -173,24 +175,11 @@ def _loops_and_cuts(faces: list, emap, vmap) -> tuple[list[list[int]], list[int]
             uses[k] = uses.get(k, 0) + 1
     cuts = sorted(k for k, n in uses.items() if n > 1)
     bound = [k for k, n in uses.items() if n == 1]
-    parent = {k: k for k in bound}
-
-    def find(k: int) -> int:
-        while parent[k] != k:
-            parent[k] = parent[parent[k]]
-            k = parent[k]
-        return k
-
-    at: dict[int, list[int]] = {}
-    for k in bound:
-        for v in set(_vertices(emap.FindKey(k), vmap)):
-            at.setdefault(v, []).append(k)
-    for ks in at.values():
-        for k in ks[1:]:
-            parent[find(k)] = find(ks[0])
+    ends = np.array([_vertices(emap.FindKey(k), vmap) for k in bound], dtype=np.int64).reshape(-1, 2)
+    label = _components(ends)
     loops: dict[int, list[int]] = {}
-    for k in bound:
-        loops.setdefault(find(k), []).append(k)
+    for k, a in zip(bound, ends[:, 0].tolist(), strict=True):
+        loops.setdefault(int(label[a]), []).append(k)
     return list(loops.values()), cuts
 
 

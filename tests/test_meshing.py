@@ -101,6 +101,35 @@ def test_model_without_pipe_faces_is_meshed_and_says_so(volume):
         assert solid["tetrahedra"] > 0
 
 
+def test_faces_gmsh_does_not_read_back_are_named(monkeypatch):
+    """A face that gmsh drops when it reads the seamed model is a clear error naming it
+    (the mesh would silently miss it); a file gmsh cannot read at all too."""
+    import cadquery as cq
+    import gmsh
+
+    from pipeseam import PipeseamError
+
+    box = cq.Workplane().box(10.0, 20.0, 30.0).val()
+    real = gmsh.model.occ.importShapes
+
+    def drop_one(path, *a, **k):
+        out = real(path, *a, **k)
+        gmsh.model.occ.remove([(3, 1)])  # a surface of a volume cannot go alone
+        gmsh.model.occ.remove([(2, 3)])
+        return out
+
+    monkeypatch.setattr(gmsh.model.occ, "importShapes", drop_one)
+    with pytest.raises(PipeseamError, match=r"read 5 of the seamed model's 6 faces.*not read: face"):
+        mesh(box, size=3.0)
+
+    def unreadable(path, *a, **k):
+        raise Exception(f"Could not read file '{path}'")
+
+    monkeypatch.setattr(gmsh.model.occ, "importShapes", unreadable)
+    with pytest.raises(PipeseamError, match="gmsh could not read the seamed model back"):
+        mesh(box, size=3.0)
+
+
 def test_gmsh_alone_anchor_runs():
     seam_report = meshed("hollow_pipe").seam_report
     res = mesh(fixture("hollow_pipe").shape, structured=False, seam_report=seam_report)

@@ -148,6 +148,18 @@ def _match_surfaces(gmsh, cents: np.ndarray, areas: np.ndarray, scale: float) ->
     return {tags[r]: int(c) for r, c in zip(rows, cols, strict=True)}
 
 
+def _all_read(face_of: dict[int, int], n_faces: int, inp: list[int]) -> None:
+    """PipeseamError naming the faces gmsh did not read back (none may be left out)."""
+    missing = sorted(set(range(n_faces)) - set(face_of.values()))
+    if missing:
+        names = ", ".join(f"{k} (input face {inp[k]})" if inp[k] >= 0 else str(k)
+                          for k in missing[:10])
+        raise PipeseamError(
+            f"gmsh read {n_faces - len(missing)} of the seamed model's {n_faces} faces back; "
+            f"not read: face {names}{' ...' if len(missing) > 10 else ''} (the face would "
+            "be missing from the mesh)")
+
+
 def _roles(seam_report: dict, n_out: int, structured: bool) -> tuple[list, list, list]:
     """Per output face: input face index, role, and whether it is a pipe patch."""
     inp, role, patch = [-1] * n_out, ["other"] * n_out, [False] * n_out
@@ -597,10 +609,14 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                      output) -> MeshResult:
     h, structured = st.size, st.structured
     gmsh.model.add("pipeseam")
-    gmsh.model.occ.importShapes(str(brep))
-    gmsh.model.occ.synchronize()
+    try:
+        gmsh.model.occ.importShapes(str(brep))
+        gmsh.model.occ.synchronize()
+    except Exception as exc:  # gmsh raises plain Exceptions
+        raise PipeseamError(f"gmsh could not read the seamed model back: {exc}") from None
     scale = float(np.ptp(cents, axis=0).max()) if len(cents) > 1 else 1.0
     face_of = _match_surfaces(gmsh, cents, areas, max(scale, h))
+    _all_read(face_of, len(areas), inp)
     discs: dict = {}
     if structured and not st.volume:  # disc end caps: a central block and four O-grid
         # blocks (not for volumes: a rod's cap takes its O-grid's end faces)

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from pipeseam.meshing._free_faces import smoothed
+from pipeseam.meshing._free_faces import curve_uses, face_quads, smoothed
 
 __all__ = ["BULGES", "RHOS", "SMOOTHING", "smooth_discs", "split_discs"]
 
@@ -502,22 +502,18 @@ def _smooth_one(gmsh, ts: list[int], iters: int) -> bool:
     grid.  The nodes on the cuts between blocks move too (the cuts are construction
     lines inside one planar face); then node by node
     (:func:`~pipeseam.meshing._free_faces.smoothed`).  True if the nodes were moved."""
-    quads, uses = [], {}
+    got = face_quads(gmsh, ts)
+    if got is None:
+        return False
+    tags, qi, x = got
+    uses: dict[int, int] = {}
     for t in ts:
-        types, _, enodes = gmsh.model.mesh.getElements(2, t)
-        if list(types) != [3]:
-            return False
-        quads.append(np.asarray(enodes[0], dtype=np.int64).reshape(-1, 4))
-        for c in _boundary_curves(gmsh, t):
-            uses[c] = uses.get(c, 0) + 1
-    q = np.vstack(quads)
-    tags = np.unique(q)
+        for c, k in curve_uses(gmsh, t).items():
+            uses[c] = uses.get(c, 0) + k
     fixed: set[int] = set()
     for c in (c for c, k in uses.items() if k == 1):
         fixed.update(int(n) for n in gmsh.model.mesh.getNodes(1, c, includeBoundary=True)[0])
     row = {int(n): i for i, n in enumerate(tags)}
-    x = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags], dtype=float)
-    qi = np.vectorize(row.get)(q)
     a, b = x[qi[:, 1]] - x[qi[:, 0]], x[qi[:, 3]] - x[qi[:, 0]]
     normal = np.cross(a, b).sum(0)
     normal /= np.linalg.norm(normal)

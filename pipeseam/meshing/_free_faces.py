@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ALTERNATIVES", "TRANSFINITE", "FaceScore", "even_boundary_counts", "four_sided",
-           "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
+__all__ = ["ALTERNATIVES", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
+           "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "improve_faces", "repaired", "smoothed"]
 
 #: gmsh element type numbers.
@@ -76,7 +76,7 @@ def score_face(gmsh, s: int) -> FaceScore:
     return FaceScore(bool(q.min() > 0), n_tri == 0, float(q.min()))
 
 
-def _uses(gmsh, s: int) -> dict[int, int]:
+def curve_uses(gmsh, s: int) -> dict[int, int]:
     """Curve -> how many times it bounds surface ``s`` (a seam curve: twice)."""
     out: dict[int, int] = {}
     for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
@@ -173,7 +173,7 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
         The faces left with an odd number of boundary edges.
     """
     groups = groups or []
-    uses = {s: _uses(gmsh, s) for s in faces}
+    uses = {s: curve_uses(gmsh, s) for s in faces}
     counts: dict[int, int] = {}
     for u in uses.values():
         for c in u:
@@ -594,6 +594,20 @@ def _near_worst(quads: np.ndarray, q: np.ndarray, n: int) -> np.ndarray:
     return near
 
 
+def face_quads(gmsh, surfaces: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The quads of ``surfaces`` as rows into their nodes: the node tags, ``(q, 4)`` rows
+    and ``(n, 3)`` coordinates; None when a surface has other elements than quads."""
+    qs = []
+    for s in surfaces:
+        types, _, enodes = gmsh.model.mesh.getElements(2, s)
+        if list(types) != [_QUAD]:
+            return None
+        qs.append(np.asarray(enodes[0], dtype=np.int64).reshape(-1, 4))
+    tags, qi = np.unique(np.vstack(qs), return_inverse=True)
+    x = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags], dtype=float)
+    return tags, qi.reshape(-1, 4), x.reshape(-1, 3)
+
+
 def improve_faces(gmsh, faces: list[int], curved: bool = True
                   ) -> dict[int, tuple[float, float]]:
     """Mend and smooth the meshes of ``faces`` (all quads): :func:`repaired`, then
@@ -611,10 +625,7 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True
         if not before.no_inverted or before.min_sicn >= IMPROVE_BELOW:
             continue
         inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
-        q = np.asarray(enodes[0], dtype=np.int64).reshape(-1, 4)
-        tags, qi = np.unique(q, return_inverse=True)
-        qi = qi.reshape(-1, 4)
-        x0 = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags], dtype=float)
+        tags, qi, x0 = face_quads(gmsh, [s])
         planar = gmsh.model.getType(2, s) == "Plane"
         if not planar and not curved:
             continue

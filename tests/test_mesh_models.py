@@ -33,8 +33,8 @@ DATA = Path(__file__).parent / "data" / "real"
 #: gmsh alone's minSICN min over the whole model at diagonal / 60 (gmsh 4.15.2,
 #: ``python benchmarks/bench_mesh.py --set real``; gmsh alone takes 5-150 s per model,
 #: too long to run here).
-GMSH_ALONE_MIN = {"fcl_hvac_round_bend_reduction": 0.28, "occt_ec_exhaust": -0.44,
-                  "trimesh_featuretype": 0.13}
+GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28,
+                  "occt_ec_exhaust": -0.44, "trimesh_featuretype": 0.13}
 
 
 def _elements(res, pred=lambda s: True) -> tuple[int, int, np.ndarray]:

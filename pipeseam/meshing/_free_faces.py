@@ -1,7 +1,7 @@
 """The faces that are not transfinite pipe patches (used by :mod:`pipeseam.meshing.driver`).
 
 Planar faces, annuli, fillets that are not pipes, B-spline patches: meshed by gmsh's
-unstructured quad algorithms, recombined.  Two things make them all quads and no worse
+unstructured quad algorithms, recombined.  These steps make them all quads and no worse
 than necessary:
 
 1. **Even boundaries.**  A recombined mesh can be all quads only if its face's boundary
@@ -15,7 +15,12 @@ than necessary:
    elements or a low minSICN is meshed again with the other algorithms of
    :data:`ALTERNATIVES` (only that face: ``Mesh.MeshOnlyVisible``; its boundary nodes
    stay where they are, so the mesh stays conforming), and keeps the best.
-3. **Mended and smoothed.**  Last (:func:`improve_faces`), on each face below
+3. **Triangles made quads.**  Where every algorithm leaves triangles (an even number on
+   a face with an even boundary), they are paired by short paths across the elements
+   and the elements on the paths split (:func:`quads_only`,
+   :mod:`pipeseam.meshing._all_quads`), the part changed smoothed; kept where nothing
+   is inverted and minSICN keeps at least half its value.
+4. **Mended and smoothed.**  Last (:func:`improve_faces`), on each face below
    :data:`IMPROVE_BELOW`: a quad below :data:`REPAIR_BELOW` and a neighbour are filled
    in again another way where that is better (:func:`repaired`: e.g. the quads that
    recombination leaves with three edges on a boundary, none of whose nodes can move),
@@ -33,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ALTERNATIVES", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
+__all__ = ["ALTERNATIVES", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "improve_faces", "repaired", "smoothed"]
 
@@ -682,3 +687,142 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True
         gmsh.model.mesh.addNodes(2, s, list(inner), list(inner_x), list(inner_p))
         gmsh.model.mesh.addElementsByType(s, _QUAD, list(etags[0]), list(enodes[0]))
     return out
+
+
+def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
+    """``normal(points)`` and ``project(point)`` of surface ``s`` (a plane: one normal, no
+    projection), and whether it is planar.  ``project`` keeps a point that gmsh would
+    move more than ``h`` / 4 (its closest-point search can end at a far critical point:
+    on a cylinder, the antipode of a point just outside it)."""
+    planar = gmsh.model.getType(2, s) == "Plane"
+
+    def normal(points):
+        uv = gmsh.model.getParametrization(2, s, np.asarray(points).ravel().tolist())
+        return np.asarray(gmsh.model.getNormal(s, list(uv))).reshape(-1, 3)
+
+    def project(p):
+        q = np.asarray(gmsh.model.getClosestPoint(2, s, list(map(float, p)))[0])
+        return q if float(np.linalg.norm(q - p)) <= 0.25 * h else np.asarray(p, dtype=float)
+
+    if planar:
+        n0 = normal(x0.mean(0)[None])[0]
+
+        def normal(points, n0=n0):  # noqa: F811 - one normal for a plane
+            return np.broadcast_to(n0, (len(points), 3))
+
+        return normal, None, True
+    return normal, project, False
+
+
+def _curve_edges(gmsh, s: int, row: dict[int, int]) -> set[tuple[int, int]]:
+    """The mesh edges of surface ``s``'s curves as sorted row pairs."""
+    out = set()
+    for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
+        ct, _, cn = gmsh.model.mesh.getElements(1, abs(c))
+        for e in np.asarray(cn[0] if len(ct) else [], dtype=np.int64).reshape(-1, 2):
+            if int(e[0]) in row and int(e[1]) in row:
+                out.add(tuple(sorted((row[int(e[0])], row[int(e[1])]))))
+    return out
+
+
+def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray,
+                interior: np.ndarray, etags: list[int]) -> None:
+    """Replace surface ``s``'s mesh by ``quads`` (rows of ``x``; the first ``len(tags)``
+    rows are the nodes ``tags``, the rest new); the ``interior`` rows are the surface's
+    own nodes, written with their parametric coordinates."""
+    new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
+                     + np.arange(len(x) - len(tags))].astype(np.int64)
+    rows = np.flatnonzero(interior)
+    par = gmsh.model.getParametrization(2, s, x[rows].ravel().tolist())
+    e_tags = list(etags)
+    top = gmsh.model.mesh.getMaxElementTag()
+    e_tags += list(range(top + 1, top + 1 + max(0, len(quads) - len(e_tags))))
+    gmsh.model.mesh.clear([(2, s)])
+    gmsh.model.mesh.addNodes(2, s, new_tags[rows].tolist(), x[rows].ravel().tolist(), list(par))
+    gmsh.model.mesh.addElementsByType(s, _QUAD, e_tags[:len(quads)],
+                                      new_tags[quads].ravel().tolist())
+
+
+def quads_only(gmsh, faces: list[int], keep_at_least: float = 0.0) -> dict[int, dict]:
+    """The triangles that gmsh's recombination left on ``faces`` made quads
+    (:func:`pipeseam.meshing._all_quads.all_quads`: paired by short paths, the elements
+    on the paths split), then the changed part smoothed (:func:`smoothed`; nodes on the
+    faces' curves stay, so the mesh stays conforming).  The new mesh is kept where it has
+    no inverted element and its minSICN is at least ``keep_at_least`` and at least
+    :data:`KEEP_OF_BEFORE` of the old one's.  Returns surface -> ``{"triangles",
+    "min_sicn_before", "min_sicn_after", "kept"}`` for the faces that had triangles."""
+    from pipeseam.meshing._all_quads import all_quads
+
+    out = {}
+    for s in faces:
+        types, etags, enodes = gmsh.model.mesh.getElements(2, s)
+        if _TRI not in list(types):
+            continue
+        before = score_face(gmsh, s)
+        elems = [np.asarray(en, dtype=np.int64).reshape(-1, 3 if t == _TRI else 4)
+                 for t, en in zip(types, enodes, strict=True) if t in (_TRI, _QUAD)]
+        if sum(len(e) for e in elems) != sum(len(e) for e in etags):
+            continue  # other element types: not ours to change
+        inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
+        tags = np.unique(np.concatenate([e.ravel() for e in elems]))
+        x0 = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags],
+                      dtype=float).reshape(-1, 3)
+        row = {int(n): i for i, n in enumerate(tags)}
+        rows = [np.searchsorted(tags, e) for e in elems]
+        elements = [list(map(int, r)) for rr in rows for r in rr]
+        n_tri = sum(len(e) for e in elements if len(e) == 3)
+        entry = {"triangles": int(n_tri // 3), "min_sicn_before": before.min_sicn,
+                 "min_sicn_after": before.min_sicn, "kept": False}
+        out[s] = entry
+        h = float(np.median([np.linalg.norm(x0[e[0]] - x0[e[1]]) for e in elements]))
+        normal, project, planar = _face_frame(gmsh, s, x0, h)
+        fixed = _curve_edges(gmsh, s, row)
+        n_nodes, n0 = normal(x0), len(x0)
+
+        def score(y, q, n_nodes=n_nodes, n0=n0):
+            old = q < n0  # every quad keeps a node of the old mesh
+            nq = (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
+            return quad_quality(y, q, nq).min()
+
+        got = all_quads(x0, elements, fixed, score)
+        if got is None:
+            entry["why"] = "the triangles cannot be paired"
+            continue
+        x1, q1, changed = got
+        if project is not None:
+            for r in range(len(x0), len(x1)):
+                x1[r] = project(x1[r])
+        interior = np.r_[np.isin(tags, np.asarray(inner, dtype=np.int64)),
+                         np.ones(len(x1) - len(x0), dtype=bool)]
+        free = changed.copy()
+        for _ in range(RINGS):
+            free[q1[free[q1].any(axis=1)].ravel()] = True
+        free &= interior
+        near = q1[free[q1].any(axis=1)]  # only these quads can change: their least
+        nq = normal(x1[near].mean(1))   # quality, not the face's, is what smoothing lifts
+        x2 = x1
+        if len(near):  # Laplacian passes first, or none (they can fold a thin band)
+            tries = [smoothed(x1, near, nq if not planar else nq[0], free, laplace=lap,
+                              project=None if planar else (lambda _r, p, f=project: f(p)))
+                     for lap in (LAPLACE_PASSES, 0)]
+            x2 = max(tries, key=lambda t: t[2])[0]
+        x2, q2 = repaired(x2, q1, normal, project, fixed_edges=fixed)
+        interior = np.r_[interior, np.ones(len(x2) - len(interior), dtype=bool)]
+        _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
+        after = score_face(gmsh, s)
+        if after.no_inverted and after.no_triangles and after.min_sicn >= max(
+                keep_at_least, KEEP_OF_BEFORE * before.min_sicn):
+            entry.update(min_sicn_after=after.min_sicn, kept=True)
+            continue
+        entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"
+                        + ("" if after.no_inverted else ", inverted elements"))
+        gmsh.model.mesh.clear([(2, s)])
+        gmsh.model.mesh.addNodes(2, s, list(inner), list(inner_x), list(inner_p))
+        for t, et, en in zip(types, etags, enodes, strict=True):
+            gmsh.model.mesh.addElementsByType(s, int(t), list(et), list(en))
+    return out
+
+
+#: :func:`quads_only` keeps a face's new all-quad mesh when its minSICN is at least this
+#: fraction of the old mesh's (triangles included).
+KEEP_OF_BEFORE = 0.5

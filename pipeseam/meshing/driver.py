@@ -692,9 +692,11 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         from pipeseam.meshing._discs import smooth_discs
 
         smooth_discs(gmsh, {t: ps for t, ps in discs.items() if t in free_quads}, face_of)
-    if structured and st.remesh and not st.volume:  # free faces mended and smoothed
-        from pipeseam.meshing._free_faces import improve_faces
+    quadded: dict[int, dict] = {}
+    if structured and st.remesh and not st.volume:  # free faces all quads, mended, smoothed
+        from pipeseam.meshing._free_faces import improve_faces, quads_only
 
+        quadded = quads_only(gmsh, free)
         improve_faces(gmsh, free)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()
@@ -739,7 +741,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
               "free_faces": {"transfinite": sorted({inp[face_of[t]] for t in free_quads}),
                              "odd_boundary": sorted({inp[face_of[t]] for t in odd}),
                              "remeshed": [{"index": inp[face_of[t]], "surface": t, **v}
-                                          for t, v in sorted(remeshed.items())]},
+                                          for t, v in sorted(remeshed.items())],
+                             "triangles_removed": [
+                                 {"index": inp[face_of[t]], "surface": t, **v}
+                                 for t, v in sorted(quadded.items())]},
               "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}

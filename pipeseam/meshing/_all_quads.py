@@ -1,0 +1,236 @@
+"""The triangles that recombination leaves on a free face, turned into quads (numpy and
+scipy only; used by :func:`pipeseam.meshing._free_faces.quads_only`).
+
+A mixed mesh whose boundary has an even number of edges has an even number of
+triangles (``3 T + 4 Q = 2 E_inner + E_boundary``).  Pair them by short paths across the
+elements (a greedy matching on the dual graph's shortest paths, which never crosses
+the face's curves; a step costs the distance between the elements' centres over the
+length of the edge crossed, which the split halves, so paths keep off thin elements) and mark the mesh edges the paths cross an odd number of times: a
+triangle then has one or three marked edges, a quad none, two or four.  Splitting every
+marked edge at its middle fills each element with quads only:
+
+- two triangles across a marked edge, one quad (the edge dropped);
+- a triangle with one marked edge is a quad (its new node pushed a little away from the
+  opposite corner, into the neighbour, so that the quad is not flat);
+- a triangle with three, three quads round its centre;
+- a quad with two opposite marked edges, two quads; with two adjacent ones, three
+  quads round its centre (a diagonal of that hexagon would leave a flat corner);
+- a quad with four, four quads round its centre.
+
+The mesh stays conforming (both elements at a marked edge use its new node) and only
+the elements along the paths change; :func:`pipeseam.meshing._free_faces.smoothed`
+then moves the new nodes and their neighbours.  This is the local form of gmsh's
+full-quad subdivision, which splits every element and every curve of the model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+__all__ = ["MAX_DENSE", "PUSH", "SMALL", "all_quads", "pair_paths"]
+
+#: A triangle's one new node is pushed this fraction of its height away from the opposite
+#: corner (into the neighbour), so that the quad it makes is not flat.
+PUSH = 0.25
+
+#: Up to this many triangles on a face, every way to pair them is tried.
+SMALL = 8
+
+#: Above this many (triangles x elements) the pairing's distance table is not built
+#: and the face is left as it is.
+MAX_DENSE = 4_000_000
+
+
+def _element_edges(elements: list[list[int]]) -> dict[tuple[int, int], list[tuple[int, int]]]:
+    """Sorted node pair -> [(element, local edge index)]."""
+    out: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for k, e in enumerate(elements):
+        m = len(e)
+        for i in range(m):
+            a, b = e[i], e[(i + 1) % m]
+            out.setdefault((min(a, b), max(a, b)), []).append((k, i))
+    return out
+
+
+def _matchings(items: list[int]):
+    """Every perfect matching of ``items`` (an even number) as lists of pairs."""
+    if not items:
+        yield []
+        return
+    a = items[0]
+    for k in range(1, len(items)):
+        rest = items[1:k] + items[k + 1:]
+        for m in _matchings(rest):
+            yield [(a, items[k])] + m
+
+
+def pair_paths(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None = None
+               ) -> list[set[tuple[int, int]]]:
+    """Ways to pair the triangles among ``elements``: each the set of mesh edges (sorted
+    node pairs) that the pairing's paths cross an odd number of times.  The greedy
+    pairing (closest pairs first) comes first; up to :data:`SMALL` triangles every
+    pairing follows.  Empty when the triangles cannot all be paired (an odd number in a
+    part of the face that the ``fixed_edges`` and the boundary cut off) or there are too
+    many for the distance table."""
+    fixed_edges = fixed_edges or set()
+    tri = np.array([k for k, e in enumerate(elements) if len(e) == 3], dtype=np.int64)
+    if len(tri) == 0:
+        return [set()]
+    if len(tri) * len(elements) > MAX_DENSE:
+        return []
+    edges = _element_edges(elements)
+    cent = np.array([x[e].mean(0) for e in elements])
+    dual, keys = [], []
+    for key, uses in edges.items():
+        if len(uses) == 2 and key not in fixed_edges:
+            dual.append((uses[0][0], uses[1][0]))
+            keys.append(key)
+    if not dual:
+        return []
+    d = np.asarray(dual, dtype=np.int64)
+    k = np.asarray(keys, dtype=np.int64)
+    cross = np.linalg.norm(x[k[:, 0]] - x[k[:, 1]], axis=1)
+    w = (np.linalg.norm(cent[d[:, 0]] - cent[d[:, 1]], axis=1) + 1e-12 * np.ptp(x)) \
+        / np.maximum(cross, 1e-12 * np.ptp(x))  # the split halves the crossed edge
+    n = len(elements)
+    g = coo_matrix((np.r_[w, w], (np.r_[d[:, 0], d[:, 1]], np.r_[d[:, 1], d[:, 0]])),
+                   shape=(n, n)).tocsr()
+    _, label = connected_components(g, directed=False)
+    if np.any(np.bincount(label[tri]) % 2):
+        return []
+    dist, pred = dijkstra(g, directed=False, indices=tri, return_predecessors=True)
+    key_of = {(int(a), int(b)): k for (a, b), k in zip(dual, keys, strict=True)}
+    key_of.update({(b, a): k for (a, b), k in list(key_of.items())})
+
+    def marks(pairs) -> set[tuple[int, int]]:
+        marked: set[tuple[int, int]] = set()
+        for i, j in pairs:
+            v = int(tri[j])
+            while v != int(tri[i]):
+                u = int(pred[i, v])
+                marked ^= {key_of[(u, v)]}
+                v = u
+        return marked
+
+    dt = dist[:, tri]
+    iu, ju = np.triu_indices(len(tri), 1)
+    dd = dt[iu, ju]
+    ok = np.isfinite(dd)
+    order = np.argsort(dd[ok], kind="stable")
+    iu, ju = iu[ok][order], ju[ok][order]
+    matched = np.zeros(len(tri), dtype=bool)
+    pairs = []
+    for i, j in zip(iu.tolist(), ju.tolist(), strict=True):
+        if not (matched[i] or matched[j]):
+            matched[i] = matched[j] = True
+            pairs.append((i, j))
+    out = [marks(pairs)] if matched.all() else []
+    if len(tri) <= SMALL:
+        out += [marks(m) for m in _matchings(list(range(len(tri))))
+                if all(np.isfinite(dt[i, j]) for i, j in m)]
+    return out
+
+
+def _marks(e: list[int], marked: set) -> list[bool]:
+    k = len(e)
+    return [(min(e[i], e[(i + 1) % k]), max(e[i], e[(i + 1) % k])) in marked for i in range(k)]
+
+
+def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None = None,
+              score=None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``elements`` (triangles and quads, rows of ``x``, one orientation) filled with
+    quads only (module docstring).  Of the pairings of :func:`pair_paths`, the one whose
+    quads ``score(nodes, quads)`` rates highest (without ``score``: the first).  Returns
+    the nodes (new ones appended), the quads ``(q, 4)`` and a mask of the nodes whose
+    quads changed; None when the triangles cannot be paired."""
+    best, best_score = None, -np.inf
+    for marked in pair_paths(x, elements, fixed_edges):
+        got = _split(x, elements, marked)
+        if got is None:  # pragma: no cover - parity makes it impossible
+            continue
+        if score is None:
+            return got
+        sc = float(score(got[0], got[1]))
+        if best is None or sc > best_score:
+            best, best_score = got, sc
+    return best
+
+
+def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]]
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`all_quads` for one pairing's ``marked`` edges."""
+    pts = [p for p in np.asarray(x, dtype=float)]
+    mid: dict[tuple[int, int], int] = {}
+    tri_side: dict[tuple[int, int], int] = {}  # a marked edge -> the opposite corner of
+    for e in elements:                         # a triangle with that edge only marked
+        if len(e) == 3:
+            m = _marks(e, marked)
+            if sum(m) == 1:
+                i = m.index(True)
+                tri_side[(min(e[i], e[(i + 1) % 3]), max(e[i], e[(i + 1) % 3]))] = e[(i + 2) % 3]
+    merged: dict[int, list[int]] = {}  # two triangles across a marked edge: one quad
+    for key, uses in _element_edges(elements).items():
+        if key in marked and len(uses) == 2 and all(
+                len(elements[k]) == 3 and sum(_marks(elements[k], marked)) == 1
+                for k, _ in uses):
+            (k1, i1), (k2, i2) = uses
+            e1, e2 = elements[k1], elements[k2]
+            merged[k1] = [e1[(i1 + 1) % 3], e1[(i1 + 2) % 3], e1[i1], e2[(i2 + 2) % 3]]
+            merged[k2] = []
+            marked = marked - {key}
+            tri_side.pop(key, None)
+    for key in sorted(marked):
+        p = 0.5 * (pts[key[0]] + pts[key[1]])
+        if key in tri_side:
+            p = p + PUSH * (p - pts[tri_side[key]])
+        mid[key] = len(pts)
+        pts.append(p)
+
+    def m_of(a: int, b: int) -> int | None:
+        return mid.get((min(a, b), max(a, b)))
+
+    out: list[list[int]] = []
+    changed: list[int] = []
+    for j, e in enumerate(elements):
+        if j in merged:
+            if merged[j]:
+                out.append(merged[j])
+                changed.extend(merged[j])
+            continue
+        k = len(e)
+        ms = [m_of(e[i], e[(i + 1) % k]) for i in range(k)]
+        on = [i for i in range(k) if ms[i] is not None]
+        if not on and k == 4:
+            out.append(list(e))
+            continue
+        changed.extend(e)
+        if k == 3 and len(on) == 1:
+            i = on[0]
+            out.append([e[(i + 2) % 3], e[i], ms[i], e[(i + 1) % 3]])
+        elif len(on) == k:  # three round a centre (triangle) or four (quad)
+            c = len(pts)
+            pts.append(np.mean([pts[v] for v in e], axis=0))
+            for i in range(k):
+                out.append([e[i], ms[i], c, ms[i - 1]])
+            changed.append(c)
+        elif k == 4 and len(on) == 2 and on[1] - on[0] == 2:  # opposite edges
+            i = on[0]
+            a, b, c, d = (e[(i + j) % 4] for j in range(4))
+            out += [[a, ms[i], ms[(i + 2) % 4], d], [ms[i], b, c, ms[(i + 2) % 4]]]
+        elif k == 4 and len(on) == 2:  # adjacent edges: the one before the shared corner
+            i = on[0] if (on[0] + 1) % 4 == on[1] else on[1]
+            a, b, c, d = (e[(i + j) % 4] for j in range(4))
+            m1, m2 = ms[i], ms[(i + 1) % 4]
+            g = len(pts)
+            pts.append(np.mean([pts[v] for v in e], axis=0))
+            out += [[g, m1, b, m2], [g, m2, c, d], [g, d, a, m1]]
+            changed.append(g)
+        else:  # pragma: no cover - parity makes every other case impossible
+            return None
+        changed.extend(v for v in ms if v is not None)
+    y = np.asarray(pts, dtype=float)
+    mask = np.zeros(len(y), dtype=bool)
+    mask[np.asarray(changed, dtype=np.int64)] = True
+    return y, np.asarray(out, dtype=np.int64), mask

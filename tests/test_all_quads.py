@@ -1,0 +1,117 @@
+"""The triangles recombination leaves, made quads (``pipeseam.meshing._all_quads``).
+
+Known answers: on a strip of quads with a triangle at each end, the one pairing path
+runs along the strip, so every quad is split in two along its middle and each triangle
+becomes a quad: 2 + 2 x 4 quads, the boundary unchanged, the area unchanged.  On gmsh
+meshes of planar faces with triangles left by simple recombination: all quads, the
+boundary edges kept, the area kept, nothing inverted after smoothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeseam.meshing._all_quads import all_quads, pair_paths
+from pipeseam.meshing._free_faces import quad_quality, smoothed
+
+
+def _edges(elements) -> dict[tuple[int, int], int]:
+    out: dict[tuple[int, int], int] = {}
+    for e in elements:
+        for i in range(len(e)):
+            k = tuple(sorted((int(e[i]), int(e[(i + 1) % len(e)]))))
+            out[k] = out.get(k, 0) + 1
+    return out
+
+
+def _area(x, elements) -> float:
+    total = 0.0
+    for e in elements:
+        p = x[list(e)]
+        total += 0.5 * float(np.cross(p - p[0], np.roll(p, -1, axis=0) - p[0])[:, 2].sum())
+    return total
+
+
+def _strip(n: int = 4):
+    """Quads ``b_i b_{i+1} t_{i+1} t_i`` with a triangle at each end (apex nodes)."""
+    b = [[i, 0.0, 0.0] for i in range(n + 1)]
+    t = [[i, 1.0, 0.0] for i in range(n + 1)]
+    x = np.array(b + t + [[-0.6, 0.5, 0.0], [n + 0.6, 0.5, 0.0]])
+    bi, ti, pl, pr = list(range(n + 1)), list(range(n + 1, 2 * n + 2)), 2 * n + 2, 2 * n + 3
+    el = [[pl, bi[0], ti[0]]] + [[bi[i], bi[i + 1], ti[i + 1], ti[i]] for i in range(n)]
+    el.append([bi[n], pr, ti[n]])
+    return x, el
+
+
+def test_strip_triangles_paired_along_the_strip():
+    x, el = _strip(4)
+    (marked,) = pair_paths(x, el)[:1]
+    assert marked == {(i, i + 5) for i in range(5)}  # every rung b_i t_i crossed once
+    y, q, changed = all_quads(x, el)
+    assert q.shape == (2 + 2 * 4, 4)
+    assert len(y) == len(x) + 5 and changed.all()
+    bound = {k for k, c in _edges(el).items() if c == 1}
+    after = _edges(q)
+    assert bound <= {k for k, c in after.items() if c == 1}  # the boundary stays
+    assert all(c <= 2 for c in after.values())  # conforming
+    assert _area(y, q) == pytest.approx(_area(x, el), rel=1e-12)
+    assert quad_quality(y, q, np.array([0.0, 0.0, 1.0])).min() > 0
+
+
+def test_adjacent_triangles_merged_into_one_quad():
+    x = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    y, q, _ = all_quads(x, [[0, 1, 2], [0, 2, 3]])
+    assert len(y) == 4 and len(q) == 1
+    assert q[0].tolist() in [list(np.roll([0, 1, 2, 3], k)) for k in range(4)]
+    assert quad_quality(y, q, np.array([0.0, 0.0, 1.0])).min() == pytest.approx(1.0)
+
+
+def test_odd_or_cut_off_triangles_cannot_be_paired():
+    x = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0.5, 0]], dtype=float)
+    assert all_quads(x, [[0, 1, 2, 3], [1, 4, 2]]) is None  # one triangle
+    x2, el = _strip(2)
+    rungs = {(i, i + 3) for i in range(3)}
+    assert all_quads(x2, el, fixed_edges={(1, 4)}) is None  # a curve across the strip
+    assert all_quads(x2, el, fixed_edges=rungs - {(1, 4)}) is None
+
+
+@pytest.mark.parametrize("shape", ["disc", "plate_with_hole"])
+def test_gmsh_left_triangles_made_quads(shape):
+    gmsh = pytest.importorskip("gmsh")
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add(shape)
+        if shape == "disc":
+            s = gmsh.model.occ.addDisk(0, 0, 0, 1.0, 0.7)
+        else:
+            r = gmsh.model.occ.addRectangle(0, 0, 0, 3.0, 1.7)
+            h = gmsh.model.occ.addDisk(1.1, 0.8, 0, 0.45, 0.45)
+            s = gmsh.model.occ.cut([(2, r)], [(2, h)])[0][0][1]
+        gmsh.model.occ.synchronize()
+        gmsh.option.setNumber("Mesh.MeshSizeMax", 0.13)
+        gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 0)  # simple: leaves triangles
+        gmsh.option.setNumber("Mesh.Algorithm", 6)
+        gmsh.model.mesh.setRecombine(2, s)
+        gmsh.model.mesh.generate(2)
+        types, _, enodes = gmsh.model.mesh.getElements(2, s)
+        tags, xs, _ = gmsh.model.mesh.getNodes()
+        row = {int(t): i for i, t in enumerate(tags)}
+        x = np.asarray(xs).reshape(-1, 3)
+        el = [[row[int(v)] for v in e] for t, en in zip(types, enodes, strict=True)
+              for e in np.asarray(en).reshape(-1, 3 if t == 2 else 4)]
+    finally:
+        gmsh.finalize()
+    n_tri = sum(len(e) == 3 for e in el)
+    assert n_tri >= 2 and n_tri % 2 == 0
+    y, q, changed = all_quads(x, el)
+    bound = {k for k, c in _edges(el).items() if c == 1}
+    after = _edges(q)
+    assert bound == {k for k, c in after.items() if c == 1}
+    assert _area(y, q) == pytest.approx(_area(x, el), rel=1e-9)
+    on_boundary = np.zeros(len(y), dtype=bool)
+    on_boundary[np.array(sorted(bound)).ravel()] = True
+    z, _, after_q = smoothed(y, q, np.array([0.0, 0.0, 1.0]), changed & ~on_boundary)
+    assert after_q > 0.1, after_q
+    assert _area(z, q) == pytest.approx(_area(x, el), rel=1e-9)

@@ -224,3 +224,32 @@ def test_real_model_free_faces_mended_and_smoothed():
     res = _real("trimesh_featuretype")
     assert res.report["overall"]["min_sicn"]["min"] >= 0.3
     assert res.report["conforming"] and res.report["overall"]["quad_share"] == 1.0
+
+
+@pytest.mark.parametrize("tip", ["cone", "pencil"])
+@pytest.mark.parametrize("size", [0.5, 0.4])
+def test_cone_apex_faces_meshed(tip, size):
+    # gmsh's Frontal-Delaunay for quads crashed the process on a cone face with its apex
+    # (now Frontal-Delaunay there); the apex's degenerate curve has no mesh edge, so it
+    # counts for no face's parity (it made the pneumatic cylinder's cones odd); where
+    # gmsh still fails on a face (it re-meshes curves and drops its neighbours' meshes)
+    # the model is meshed like gmsh alone, and the report says so
+    import cadquery as cq
+
+    r, h = 3.0, 5.0
+    shape = cq.Solid.makeCone(r, 0.0, h)
+    area = np.pi * r * np.hypot(r, h) + np.pi * r * r
+    if tip == "pencil":
+        shape = shape.fuse(cq.Solid.makeCylinder(r, 4.0, cq.Vector(0, 0, -4.0)))
+        area += 2 * np.pi * r * 4.0
+    res = mesh(shape, size=size)
+    assert all(len(s.quads) + len(s.triangles) for s in res.surfaces)  # no face dropped
+    nq, nt, q = _elements(res)
+    assert nq > 0 and nt <= 0.01 * nq and q.min() > 0, (nt, q.min())  # (a triangle
+    fallback = res.report.get("fallback")  # pair near the apex may stay)
+    if fallback is None:
+        assert q.min() > 0.3
+    else:
+        assert fallback["unmeshed"] and any("quasi-structured" in n for n in res.report["notes"])
+    assert res.report["conforming"]
+    assert _area(res) == pytest.approx(area, rel=0.01)

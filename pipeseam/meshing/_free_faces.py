@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ALTERNATIVES", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
+__all__ = ["ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "improve_faces", "repaired", "smoothed"]
 
@@ -87,6 +87,30 @@ def curve_uses(gmsh, s: int) -> dict[int, int]:
     for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
         out[abs(c)] = out.get(abs(c), 0) + 1
     return out
+
+
+#: A curve shorter than this times the element size is degenerate (a cone's apex, a
+#: sphere's pole): gmsh puts no mesh edge on it, so it counts for no face's parity.
+DEGENERATE = 1e-9
+
+
+#: gmsh's Frontal-Delaunay for quads (``Mesh.Algorithm`` 8) with recombination crashes the
+#: process (a segmentation fault, gmsh 4.15) on a cone face with its apex; such faces (a
+#: degenerate curve in their boundary) are meshed with Frontal-Delaunay (6) and Blossom
+#: only (gmsh's other algorithms and simple recombination re-mesh the face's curves there,
+#: dropping its neighbours' meshes).
+APEX_ALGORITHM = 6
+
+
+def degenerate(gmsh, c: int, size: float) -> bool:
+    """Whether curve ``c`` is degenerate (:data:`DEGENERATE`)."""
+    return gmsh.model.occ.getMass(1, c) <= DEGENERATE * size
+
+
+def has_apex(gmsh, s: int, size: float) -> bool:
+    """Whether surface ``s`` has a degenerate curve (a cone's apex, a pole) in its
+    boundary."""
+    return any(degenerate(gmsh, c, size) for c in curve_uses(gmsh, s))
 
 
 def _start_count(gmsh, c: int, size: float) -> int:
@@ -178,7 +202,9 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
         The faces left with an odd number of boundary edges.
     """
     groups = groups or []
-    uses = {s: curve_uses(gmsh, s) for s in faces}
+    uses = {s: {c: k for c, k in curve_uses(gmsh, s).items()
+                if not degenerate(gmsh, c, size)}  # a cone's apex has no mesh edge
+            for s in faces}
     counts: dict[int, int] = {}
     for u in uses.values():
         for c in u:
@@ -235,19 +261,69 @@ def _mesh_only(gmsh, faces: list[int]) -> None:
 TRANSFINITE = (0, 0)
 
 
+def _model_scale(gmsh) -> float:
+    bb = np.asarray(gmsh.model.getBoundingBox(-1, -1), dtype=float)
+    return float(np.linalg.norm(bb[3:] - bb[:3]))
+
+
+def _configure(gmsh, s: int, config: tuple[int, int], quads: dict, apex: bool) -> None:
+    """Set surface ``s`` up to be meshed with ``config`` (an ``apex`` face always with
+    :data:`APEX_ALGORITHM`)."""
+    gmsh.model.mesh.removeConstraints([(2, s)])
+    gmsh.model.mesh.setRecombine(2, s)
+    if config == TRANSFINITE:
+        gmsh.model.mesh.setTransfiniteSurface(s, "Left", quads[s].corners)
+    else:
+        gmsh.model.mesh.setAlgorithm(2, s, APEX_ALGORITHM if apex else config[0])
+
+
 def _apply(gmsh, faces: list[int], config: tuple[int, int], quads: dict) -> None:
     """Mesh ``faces`` again with ``config`` (:data:`TRANSFINITE`: with their corners in
-    ``quads``)."""
+    ``quads``; a face with an apex only with :data:`APEX_ALGORITHM`)."""
+    scale = _model_scale(gmsh)
     for s in faces:
-        gmsh.model.mesh.removeConstraints([(2, s)])
-        gmsh.model.mesh.setRecombine(2, s)
-        if config == TRANSFINITE:
-            gmsh.model.mesh.setTransfiniteSurface(s, "Left", quads[s].corners)
-        else:
-            gmsh.model.mesh.setAlgorithm(2, s, config[0])
+        _configure(gmsh, s, config, quads, has_apex(gmsh, s, scale))
     if config != TRANSFINITE:
         gmsh.option.setNumber("Mesh.RecombinationAlgorithm", config[1])
     _mesh_only(gmsh, faces)
+
+
+def _curve_counts(gmsh, curves) -> dict[int, int]:
+    """Curve -> its number of mesh elements."""
+    out = {}
+    for c in curves:
+        types, etags, _ = gmsh.model.mesh.getElements(1, c)
+        out[c] = len(etags[0]) if len(types) else 0
+    return out
+
+
+def _restore(gmsh, curves: list[int], faces: list[int], config: dict, quads: dict) -> None:
+    """Mesh again the ``curves`` that gmsh re-meshed while meshing ``faces`` again (it
+    refines a curve where it cannot recover a face's boundary, whatever its transfinite
+    count, and then drops the mesh of the curve's other faces): the curves and every
+    face on them cleared and meshed again, ``faces`` with their ``config``.  Where gmsh
+    cannot, faces stay without a mesh, and :func:`pipeseam.meshing.mesh` falls back to
+    gmsh's quasi-structured algorithm for the model."""
+    scale = _model_scale(gmsh)
+    on = {int(t) for c in curves for t in gmsh.model.getAdjacencies(1, c)[0]}
+    for s in faces:
+        _configure(gmsh, s, config[s], quads, has_apex(gmsh, s, scale))
+    if faces and config[faces[0]] != TRANSFINITE:
+        gmsh.option.setNumber("Mesh.RecombinationAlgorithm", config[faces[0]][1])
+    redo = sorted(on | set(faces))
+    gmsh.model.mesh.clear([(2, s) for s in redo] + [(1, c) for c in curves])
+    ends = gmsh.model.getBoundary([(1, c) for c in curves], combined=False, oriented=False)
+    gmsh.model.setVisibility(gmsh.model.getEntities(), 0)
+    gmsh.model.setVisibility([(2, s) for s in redo] + [(1, c) for c in curves]
+                             + [(0, abs(p)) for _, p in ends], 1)
+    gmsh.option.setNumber("Mesh.MeshOnlyVisible", 1)
+    try:
+        gmsh.model.mesh.generate(2)
+    except Exception:  # noqa: S110 - gmsh raises plain Exceptions; the faces it leaves
+        pass           # without a mesh make pipeseam.mesh mesh the model like gmsh alone
+    finally:
+        gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
+        gmsh.model.setVisibility(gmsh.model.getEntities(), 1)
 
 
 def _try(gmsh, faces: list[int], config: tuple[int, int], quads: dict) -> bool:
@@ -289,14 +365,24 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
     best = {s: (score_face(gmsh, s), TRANSFINITE if s in quads else first) for s in faces}
     bad = [s for s, (sc, _) in best.items() if not sc.good]
     tried = {s: 1 for s in bad}
+    scale = _model_scale(gmsh)
+    apex = {s for s in bad if has_apex(gmsh, s, scale)}
+    curves = sorted({c for s in bad for c in curve_uses(gmsh, s)})
     for config in ALTERNATIVES:
         todo = [s for s in bad if not best[s][0].good
-                and (config != first or s in quads)]
+                and (config != first or s in quads)
+                and (s not in apex or config == (APEX_ALGORITHM, first[1]))]
         if not todo:
             continue
         for s in todo:
             tried[s] += 1
+        was = _curve_counts(gmsh, curves)
         if not _try(gmsh, todo, config, quads):
+            continue
+        now = _curve_counts(gmsh, curves)
+        changed = [c for c in curves if now[c] != was[c]]
+        if changed:  # gmsh re-meshed curves: that config is not kept for these faces
+            _restore(gmsh, changed, todo, {s: best[s][1] for s in todo}, quads)
             continue
         for s in todo:
             sc = score_face(gmsh, s)

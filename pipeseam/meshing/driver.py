@@ -35,8 +35,10 @@ from pipeseam.meshing import quality as mq
 from pipeseam.meshing._blocks import block_sides, grade_spokes
 from pipeseam.meshing._free_faces import (
     ALTERNATIVES,
+    APEX_ALGORITHM,
     even_boundary_counts,
     four_sided,
+    has_apex,
     refined_curves,
     remesh_bad_faces,
     rings,
@@ -401,6 +403,19 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
                     "the solids were not made conformal: the fused model's mesh had "
                     "triangles or inverted elements, the solids' as they are has none"))
                 result, model, seam_report = again, to_topods(plain.shape), plain.report
+        empty = _unmeshed(result)
+        if empty and structured:  # gmsh failed on a face (and then dropped the mesh of
+            # faces near it): the whole model meshed like gmsh alone instead
+            result = _mesh_model(gmsh, model, seam_report, replace(st, structured=False),
+                                 out_tmp)
+            result.report["notes"].append(
+                f"gmsh could not mesh face(s) {empty} with the structured layout; the model "
+                "was meshed by gmsh's quasi-structured algorithm instead (no transfinite "
+                "pipe patches)")
+            result.report["fallback"] = {"unmeshed": empty, "algorithm": "quasi-structured"}
+            empty = _unmeshed(result)
+        if empty:
+            raise PipeseamError(f"gmsh could not mesh face(s) {empty} of the model")
     if output is not None:  # written atomically: the temporary name is not the output's
         result.output, result.report["output"] = Path(output), str(output)
     result.shape = model
@@ -412,6 +427,12 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
     for f in result.report["faces"]:
         f["loops"] = loops.get(f["index"])
     return result
+
+
+def _unmeshed(result: MeshResult) -> list[int]:
+    """The input faces with a surface that has no element."""
+    return sorted({s.input_face for s in result.surfaces
+                   if len(s.quads) + len(s.triangles) == 0})
 
 
 def _all_good(result: MeshResult) -> bool:
@@ -667,6 +688,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
             gmsh.model.mesh.setTransfiniteSurface(t, "Left", ps.corners)
         for t in tags:
             gmsh.model.mesh.setRecombine(2, t)
+            if t not in sides and t not in free_quads and has_apex(gmsh, t, h):
+                gmsh.model.mesh.setAlgorithm(2, t, APEX_ALGORITHM)  # 8 crashes gmsh there
     else:
         gmsh.option.setNumber("Mesh.Algorithm", 11)  # quasi-structured quads
         gmsh.option.setNumber("Mesh.RecombineAll", 1)

@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_mesh.py [--set fixtures|real|all] [--size-factor F]
+    python benchmarks/bench_mesh.py [--set fixtures|real|foreign|all] [--size-factor F]
                                     [--fixtures NAME ...] [--models NAME ...] [--json OUT.json]
 
 Both methods mesh at the same element size:
@@ -23,6 +23,10 @@ over all faces: the share of quads, minSICN min / mean, inverted elements (minSI
 the share of irregular interior nodes (valence not 4, counted face by face), duplicate
 nodes (nodes at the position of another node: cracks between faces or solids), and
 the number of faces whose minSICN min is below gmsh alone's on the same face.
+
+Foreign-style variants (``cad_fixtures.foreign``: each fixture with its pipe faces split
+in halves, and with its native seams turned; the fixture's default size): the same
+whole-model measures as the real models.
 """
 
 from __future__ import annotations
@@ -154,11 +158,19 @@ def bench_real(name: str, factor: float, alone: dict | None = None
     from pipeseam.occ.tessellate import model_size
 
     shape = read_shape(REAL / f"{name}.step")
+    return bench_model(name, shape, model_size(shape) / 60.0 * factor, alone)
+
+
+def bench_model(name: str, shape, size: float | None, alone: dict | None = None
+                ) -> tuple[list[tuple], dict]:
+    """:func:`bench_real` on ``shape`` at ``size`` (None: the default size)."""
+    from pipeseam.occ.tessellate import model_size
+
     diag = model_size(shape)
-    size = diag / 60.0 * factor
     t0 = time.perf_counter()
     res = mesh(shape, size=size)
     ours = _measured(res, diag, time.perf_counter() - t0)
+    size = res.report["size"]
     if alone is None:
         t1 = time.perf_counter()
         same_faces = len(res.seam_report["faces"]) == len(alone_faces(shape))
@@ -170,6 +182,18 @@ def bench_real(name: str, factor: float, alone: dict | None = None
     return rows, {"size": size, "faces_below_gmsh": below, "gmsh alone": alone, "ours": ours}
 
 
+def bench_foreign(name: str, kind: str, factor: float) -> tuple[list[tuple], dict]:
+    """A fixture's foreign-style variant (``cad_fixtures.foreign``: pipe faces split in
+    halves, or native seams turned), whole model, at the fixture's default size."""
+    from cad_fixtures import foreign
+
+    shape = foreign.foreign_fixture(name, kind, seed=0, base=FIXTURES[name]()).shape
+    size = None
+    if factor != 1.0:
+        size = mesh(shape).report["size"] * factor
+    return bench_model(f"{name}@{kind}", shape, size)
+
+
 def alone_faces(shape) -> list:
     from pipeseam.occ import faces_of
 
@@ -178,7 +202,8 @@ def alone_faces(shape) -> list:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--set", choices=("fixtures", "real", "all"), default="all")
+    ap.add_argument("--set", choices=("fixtures", "real", "foreign", "all"), default="all",
+                    help="foreign: the fixtures' foreign-style variants, whole models")
     ap.add_argument("--size-factor", type=float, default=1.0,
                     help="element size relative to the default (fixtures: 1/40 of the "
                          "model size, real models: 1/60 of the bounding-box diagonal)")
@@ -196,6 +221,15 @@ def main(argv: list[str] | None = None) -> int:
             rows += r
             print(f"  {name}: done", file=sys.stderr, flush=True)
         print_table(HEAD, rows)
+    if args.set in ("foreign", "all"):
+        rows = []
+        for name in args.fixtures:
+            for kind in ("split", "rotated"):
+                r, reports[f"{name}@{kind}"] = bench_foreign(name, kind, args.size_factor)
+                rows += r
+            print(f"  {name}: done", file=sys.stderr, flush=True)
+        print()
+        print_table(REAL_HEAD, rows)
     if args.set in ("real", "all"):
         rows = []
         old = json.loads(Path(args.reuse_alone).read_text()) if args.reuse_alone else {}

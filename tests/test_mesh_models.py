@@ -253,3 +253,30 @@ def test_cone_apex_faces_meshed(tip, size):
         assert fallback["unmeshed"] and any("quasi-structured" in n for n in res.report["notes"])
     assert res.report["conforming"]
     assert _area(res) == pytest.approx(area, rel=0.01)
+
+
+def test_raisable_classes_keep_patches_balanced():
+    # raising the single curve 9 by one, opposite the two curves 8 and 7, unbalanced the
+    # patch: gmsh then meshed that pipe patch unstructured (117 triangles on the helix
+    # sweep with its native seam turned)
+    from pipeseam.meshing._patch_sides import PatchSides, raisable_classes
+
+    p1 = PatchSides(1, [[3], [4, 5], [6], [1, 2]], [1, 2, 3, 4])
+    p2 = PatchSides(2, [[3], [9], [6], [8, 7]], [1, 2, 3, 4])
+    p3 = PatchSides(3, [[10], [11], [12], [13]], [5, 6, 7, 8])
+    classes = raisable_classes([p1, p2, p3])
+    assert [3, 6] in classes and [10, 12] in classes and [11, 13] in classes
+    assert not any(set(c) & {1, 2, 4, 5, 7, 8, 9} for c in classes)
+
+
+@pytest.mark.xdist_group("foreign-frenet_helix_sweep")
+def test_foreign_helix_pipe_patches_stay_structured():
+    from cad_fixtures import FIXTURES, foreign
+
+    shape = foreign.foreign_fixture("frenet_helix_sweep", "rotated", seed=0,
+                                    base=FIXTURES["frenet_helix_sweep"]()).shape
+    res = mesh(shape)
+    pipes = [s for s in res.surfaces if s.role == "pipe"]
+    assert len(pipes) == 2 and res.report["transfinite_patches"] == 2
+    assert all(len(s.triangles) == 0 and s.quality.min() > 0.85 for s in pipes)
+    assert res.report["conforming"]

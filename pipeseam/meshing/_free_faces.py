@@ -19,7 +19,8 @@ than necessary:
    a face with an even boundary), they are paired by short paths across the elements
    and the elements on the paths split (:func:`quads_only`,
    :mod:`pipeseam.meshing._all_quads`), the part changed smoothed; kept where nothing
-   is inverted and minSICN keeps at least half its value.
+   is inverted and minSICN keeps at least half its value, or stays above the model's
+   worst element.
 4. **Mended and smoothed.**  Last (:func:`improve_faces`), on each face below
    :data:`IMPROVE_BELOW`: a quad below :data:`REPAIR_BELOW` and a neighbour are filled
    in again another way where that is better (:func:`repaired`: e.g. the quads that
@@ -829,14 +830,16 @@ def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray
                                       new_tags[quads].ravel().tolist())
 
 
-def quads_only(gmsh, faces: list[int], keep_at_least: float = 0.0) -> dict[int, dict]:
+def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, dict]:
     """The triangles that gmsh's recombination left on ``faces`` made quads
     (:func:`pipeseam.meshing._all_quads.all_quads`: paired by short paths, the elements
     on the paths split), then the changed part smoothed (:func:`smoothed`; nodes on the
     faces' curves stay, so the mesh stays conforming).  The new mesh is kept where it has
-    no inverted element and its minSICN is at least ``keep_at_least`` and at least
-    :data:`KEEP_OF_BEFORE` of the old one's.  Returns surface -> ``{"triangles",
-    "min_sicn_before", "min_sicn_after", "kept"}`` for the faces that had triangles."""
+    no inverted element and its minSICN is at least :data:`KEEP_OF_BEFORE` of the old
+    one's, or at least ``floor`` (the worst element elsewhere in the model: a face all
+    quads then leaves the model's worst element as it was).  Returns surface ->
+    ``{"triangles", "min_sicn_before", "min_sicn_after", "kept"}`` (and ``"why"`` where
+    not kept) for the faces that had triangles."""
     from pipeseam.meshing._all_quads import all_quads
 
     out = {}
@@ -897,7 +900,8 @@ def quads_only(gmsh, faces: list[int], keep_at_least: float = 0.0) -> dict[int, 
         _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
         after = score_face(gmsh, s)
         if after.no_inverted and after.no_triangles and after.min_sicn >= max(
-                keep_at_least, KEEP_OF_BEFORE * before.min_sicn):
+                0.0, min(KEEP_OF_BEFORE * before.min_sicn,
+                         before.min_sicn if floor is None else floor)):
             entry.update(min_sicn_after=after.min_sicn, kept=True)
             continue
         entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"

@@ -136,8 +136,13 @@ def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
 def raisable_classes(patches: list[PatchSides]) -> list[list[int]]:
     """Classes of curves linked through opposite single-curve sides that can all be
     given one more element without unbalancing a patch: none of their curves is part
-    of a side of several curves."""
-    multi = {c for p in patches for side in p.sides if len(side) > 1 for c in side}
+    of a side of several curves, or of a side opposite one (raising a single curve
+    against two would leave that patch's opposite sides unequal)."""
+    multi = set()
+    for p in patches:
+        for a, b in ((0, 2), (1, 3), (2, 0), (3, 1)):
+            if len(p.sides[a]) > 1 or len(p.sides[b]) > 1:
+                multi.update(p.sides[a])
     members: dict[int, list[int]] = {}
     for c, r in _classes(patches).items():
         members.setdefault(r, []).append(c)

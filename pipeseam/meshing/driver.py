@@ -719,7 +719,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     if structured and st.remesh and not st.volume:  # free faces all quads, mended, smoothed
         from pipeseam.meshing._free_faces import improve_faces, quads_only
 
-        quadded = quads_only(gmsh, free)
+        quadded = quads_only(gmsh, free, min(score_face(gmsh, t).min_sicn for t in tags))
         improve_faces(gmsh, free)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()

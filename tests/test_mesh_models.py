@@ -264,9 +264,17 @@ def test_raisable_classes_keep_patches_balanced():
     p1 = PatchSides(1, [[3], [4, 5], [6], [1, 2]], [1, 2, 3, 4])
     p2 = PatchSides(2, [[3], [9], [6], [8, 7]], [1, 2, 3, 4])
     p3 = PatchSides(3, [[10], [11], [12], [13]], [5, 6, 7, 8])
-    classes = raisable_classes([p1, p2, p3])
-    assert [3, 6] in classes and [10, 12] in classes and [11, 13] in classes
-    assert not any(set(c) & {1, 2, 4, 5, 7, 8, 9} for c in classes)
+    p4 = PatchSides(4, [[14], [1, 15], [16], [17]], [9, 10, 11, 12])  # shares curve 1
+    patches = [p1, p2, p3, p4]
+    for lengths, want in (({c: float(c) for c in range(20)}, [{8, 9}, {2, 5}, {15, 17}]),
+                          ({**{c: float(c) for c in range(20)}, 1: 99.0}, [{1, 5, 17}])):
+        classes = raisable_classes(patches, lengths)
+        assert [3, 6] in classes and [10, 12] in classes and [11, 13] in classes
+        for cls in classes:  # each balanced by itself: opposite sides raised alike
+            for p in patches:
+                got = [sum(c in cls for c in side) for side in p.sides]
+                assert got[0] == got[2] and got[1] == got[3], (cls, p)
+        assert all(w in [set(c) for c in classes] for w in want), classes
 
 
 @pytest.mark.xdist_group("foreign-frenet_helix_sweep")

@@ -133,11 +133,17 @@ def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
     return {c: find(c) for c in list(parent)}
 
 
-def raisable_classes(patches: list[PatchSides]) -> list[list[int]]:
-    """Classes of curves linked through opposite single-curve sides that can all be
-    given one more element without unbalancing a patch: none of their curves is part
-    of a side of several curves, or of a side opposite one (raising a single curve
-    against two would leave that patch's opposite sides unequal)."""
+def raisable_classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
+                     ) -> list[list[int]]:
+    """Sets of curves that can all be given one more element without unbalancing a
+    patch (each patch's opposite sides keep equal totals).
+
+    First the classes of curves linked through opposite single-curve sides none of
+    whose curves is part of a side of several curves, or of a side opposite one.  Then,
+    from each side of several curves, a closure that raises one of its curves (the
+    longest, with ``lengths``), the side opposite by one of its curves, and so on
+    through every side the raised curves are on; a closure that would raise a side
+    twice is dropped.  The sets may overlap (each is balanced by itself)."""
     multi = set()
     for p in patches:
         for a, b in ((0, 2), (1, 3), (2, 0), (3, 1)):
@@ -146,7 +152,60 @@ def raisable_classes(patches: list[PatchSides]) -> list[list[int]]:
     members: dict[int, list[int]] = {}
     for c, r in _classes(patches).items():
         members.setdefault(r, []).append(c)
-    return [sorted(cs) for cs in members.values() if not multi & set(cs)]
+    out = [sorted(cs) for cs in members.values() if not multi & set(cs)]
+    on: dict[int, list[tuple[int, int]]] = {}
+    for i, p in enumerate(patches):
+        for k, side in enumerate(p.sides):
+            for c in side:
+                on.setdefault(c, []).append((i, k))
+    seen: set[frozenset] = set()
+    for i, p in enumerate(patches):
+        for k, side in enumerate(p.sides):
+            if len(side) > 1:
+                got = _closure(patches, on, (i, k), lengths)
+                if got is not None and frozenset(got) not in seen:
+                    seen.add(frozenset(got))
+                    out.append(sorted(got))
+    return out
+
+
+#: :func:`_closure` gives up beyond this many curves.
+MAX_CLOSURE = 2000
+
+
+def _closure(patches: list[PatchSides], on: dict, start: tuple[int, int],
+             lengths: dict[int, float] | None) -> set[int] | None:
+    """Curves to raise by one so that side ``start`` (patch, side) and every side that
+    then changes are raised exactly once with their opposite sides; None on a
+    conflict."""
+    raised: set[tuple[int, int]] = set()
+    chosen: set[int] = set()
+    todo = [start]
+    while todo:
+        i, k = todo.pop()
+        if (i, k) in raised:
+            continue
+        side = patches[i].sides[k]
+        if not side:
+            return None
+        free = [c for c in side if all(sk not in raised for sk in on[c])]
+        if not free:
+            return None
+        c = max(free, key=lambda c: (lengths or {}).get(c, 0.0))
+        chosen.add(c)
+        if len(chosen) > MAX_CLOSURE:
+            return None
+        for sk in on[c]:
+            if sk in raised:
+                return None
+            raised.add(sk)
+            opp = (sk[0], (sk[1] + 2) % 4)
+            if opp not in raised:
+                todo.append(opp)
+    for i, k in raised:  # every raised side's opposite raised too
+        if (i, (k + 2) % 4) not in raised:
+            return None
+    return chosen
 
 
 def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: float,

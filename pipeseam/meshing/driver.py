@@ -673,7 +673,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
             sides = {}
         patches = [t for t in patches if t in sides]
         free = [t for t in tags if t not in patches]
-        groups = raisable_classes([*sides.values(), *free_quads.values()]) if counts else []
+        groups = raisable_classes([*sides.values(), *free_quads.values()],
+                                  lengths) if counts else []
         free_counts, bumped, odd = even_boundary_counts(
             gmsh, [t for t in free if t not in free_quads], counts, h, groups)
         counts.update(bumped)

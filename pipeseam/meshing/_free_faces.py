@@ -716,64 +716,40 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True
         before = score_face(gmsh, s)
         if not before.no_inverted or before.min_sicn >= IMPROVE_BELOW:
             continue
-        inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
-        tags, qi, x0 = face_quads(gmsh, [s])
-        planar = gmsh.model.getType(2, s) == "Plane"
-        if not planar and not curved:
+        if gmsh.model.getType(2, s) != "Plane" and not curved:
             continue
-
-        def normal(points, s=s):
-            uv = gmsh.model.getParametrization(2, s, np.asarray(points).ravel().tolist())
-            return np.asarray(gmsh.model.getNormal(s, list(uv))).reshape(-1, 3)
-
-        def project(p, s=s):
-            return np.asarray(gmsh.model.getClosestPoint(2, s, list(map(float, p)))[0])
-
-        if planar:
-            n0 = normal(x0[qi[:1]].mean(1))[0]
-
-            def normal(points, n0=n0):  # noqa: F811 - one normal for a plane
-                return np.broadcast_to(n0, (len(points), 3))
-
-        row = {int(n): i for i, n in enumerate(tags)}
-        on_curves = set()
-        for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
-            ct, _, cn = gmsh.model.mesh.getElements(1, abs(c))
-            for e in np.asarray(cn[0] if len(ct) else [], dtype=np.int64).reshape(-1, 2):
-                if int(e[0]) in row and int(e[1]) in row:
-                    on_curves.add(tuple(sorted((row[int(e[0])], row[int(e[1])]))))
-        x1, q1 = repaired(x0, qi, normal, None if planar else project,
-                          fixed_edges=on_curves)
-        interior = np.r_[np.isin(tags, np.asarray(inner, dtype=np.int64)),
+        inner = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
+        tags, qi, x0 = face_quads(gmsh, [s])
+        h = float(np.median(np.linalg.norm(x0[qi] - x0[np.roll(qi, 1, axis=1)], axis=2)))
+        normal, project, planar = _face_frame(gmsh, s, x0, h)
+        on_curves = _curve_edges(gmsh, s, {int(n): i for i, n in enumerate(tags)})
+        x1, q1 = repaired(x0, qi, normal, project, fixed_edges=on_curves)
+        interior = np.r_[np.isin(tags, np.asarray(inner[0], dtype=np.int64)),
                          np.ones(len(x1) - len(x0), dtype=bool)]
         free = interior & _near_worst(q1, quad_quality(x1, q1, normal(x1[q1].mean(1))),
                                       len(x1))
         nq = normal(x1[q1].mean(1))
         x2, _, after_q = smoothed(x1, q1, nq if not planar else nq[0], free,
-                                  project=None if planar else (lambda _r, p: project(p)))
+                                  project=None if planar else (lambda _r, p, f=project: f(p)))
         start_q = float(quad_quality(x0, qi, normal(x0[qi].mean(1))).min())
         if after_q <= start_q + 1e-6:
             continue
-        new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
-                         + np.arange(len(x2) - len(x0))].astype(np.int64)
-        rows = np.flatnonzero(interior)
-        par = gmsh.model.getParametrization(2, s, x2[rows].ravel().tolist())
-        e_tags = list(map(int, etags[0]))
-        e_tags += list(range(gmsh.model.mesh.getMaxElementTag() + 1,
-                             gmsh.model.mesh.getMaxElementTag() + 1 + len(q1) - len(e_tags)))
-        gmsh.model.mesh.clear([(2, s)])
-        gmsh.model.mesh.addNodes(2, s, new_tags[rows].tolist(), x2[rows].ravel().tolist(),
-                                 list(par))
-        gmsh.model.mesh.addElementsByType(s, _QUAD, e_tags[:len(q1)],
-                                          new_tags[q1].ravel().tolist())
+        _write_face(gmsh, s, tags, x2, q1, interior, list(map(int, etags[0])))
         after = score_face(gmsh, s)
         if after.min_sicn > before.min_sicn and after.no_inverted and after.no_triangles:
             out[s] = (before.min_sicn, after.min_sicn)
             continue
-        gmsh.model.mesh.clear([(2, s)])
-        gmsh.model.mesh.addNodes(2, s, list(inner), list(inner_x), list(inner_p))
-        gmsh.model.mesh.addElementsByType(s, _QUAD, list(etags[0]), list(enodes[0]))
+        _put_back(gmsh, s, inner, types, etags, enodes)
     return out
+
+
+def _put_back(gmsh, s: int, inner, types, etags, enodes) -> None:
+    """Surface ``s``'s mesh as it was: its own nodes ``inner`` (``getNodes`` with
+    parametric coordinates) and its elements (``getElements``)."""
+    gmsh.model.mesh.clear([(2, s)])
+    gmsh.model.mesh.addNodes(2, s, list(inner[0]), list(inner[1]), list(inner[2]))
+    for t, et, en in zip(types, etags, enodes, strict=True):
+        gmsh.model.mesh.addElementsByType(s, int(t), list(et), list(en))
 
 
 def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
@@ -906,10 +882,7 @@ def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, 
             continue
         entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"
                         + ("" if after.no_inverted else ", inverted elements"))
-        gmsh.model.mesh.clear([(2, s)])
-        gmsh.model.mesh.addNodes(2, s, list(inner), list(inner_x), list(inner_p))
-        for t, et, en in zip(types, etags, enodes, strict=True):
-            gmsh.model.mesh.addElementsByType(s, int(t), list(et), list(en))
+        _put_back(gmsh, s, (inner, inner_x, inner_p), types, etags, enodes)
     return out
 
 

@@ -115,3 +115,21 @@ def test_gmsh_left_triangles_made_quads(shape):
     z, _, after_q = smoothed(y, q, np.array([0.0, 0.0, 1.0]), changed & ~on_boundary)
     assert after_q > 0.1, after_q
     assert _area(z, q) == pytest.approx(_area(x, el), rel=1e-9)
+
+
+def test_parity_solution_flips_exactly_the_odd_faces():
+    # the spanning forest of the parity fix links faces through raises that flip one or
+    # two faces; a class of patch curves can flip four (the pneumatic cylinder's big
+    # planar faces stayed odd, 81 triangles each): solved over GF(2)
+    from pipeseam.meshing._free_faces import _flips, _parity_solution
+
+    uses = {"A": {1: 1, 10: 1}, "B": {2: 1, 10: 1}, "C": {3: 1}, "D": {4: 1},
+            "E": {5: 2}}  # E: a seam curve, used twice: raising it flips nothing
+    groups = [[1, 2, 3, 4], [5]]
+    counts = {10: 3}  # a free curve between A and B
+    for odd in ({"A", "B", "C", "D"}, {"C", "D"}, {"A", "B"}):
+        parity = {s: int(s in odd) for s in uses}
+        got = _parity_solution(uses, counts, groups, parity)
+        flipped = {s for s, u in uses.items() if sum(_flips(u, w, groups) for w in got) % 2}
+        assert flipped == odd, (odd, got)
+    assert _parity_solution(uses, counts, groups, {s: int(s == "C") for s in uses}) == []

@@ -10,7 +10,8 @@ than necessary:
    total is odd, counts are raised by one along a path of such curves to another face
    with an odd total, or to a curve that bounds one face only (a T-join on a spanning
    forest of the faces); where no such curve is at hand, a whole class of opposite
-   sides of the transfinite patches is raised by one.
+   sides of the transfinite patches is raised by one; what is left odd (raises that
+   flip three faces or more) is solved exactly over GF(2).
 2. **Meshed again another way.**  A face that comes out with triangles, inverted
    elements or a low minSICN is meshed again with the other algorithms of
    :data:`ALTERNATIVES` (only that face: ``Mesh.MeshOnlyVisible``; its boundary nodes
@@ -230,7 +231,57 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
         parity[u] = 0
         if p != sink:
             parity[p] ^= 1
+    if any(parity.values()):  # what the forest cannot pair: moves that flip 3+ faces
+        for what in _parity_solution(uses, counts, groups, parity):
+            if isinstance(what, tuple):
+                for c in groups[what[0]]:
+                    raised[c] = raised.get(c, fixed[c]) + 1
+            else:
+                counts[what] += 1
+            for s, u in uses.items():
+                parity[s] ^= _flips(u, what, groups)
     return counts, raised, sorted(s for s, v in parity.items() if v)
+
+
+def _flips(u: dict[int, int], what, groups: list[list[int]]) -> int:
+    """1 when raising ``what`` (a free curve, or a 1-tuple: a group's index) changes the
+    parity of the face whose curve uses are ``u``."""
+    if isinstance(what, tuple):
+        return sum(u.get(c, 0) for c in groups[what[0]]) % 2
+    return u.get(what, 0) % 2
+
+
+def _parity_solution(uses: dict, counts: dict, groups: list[list[int]], parity: dict
+                     ) -> list:
+    """Raises (free curves, 1-tuples of group indices) that together flip exactly the
+    odd faces of ``parity``: Gaussian elimination over GF(2) on the faces each raise
+    flips, free curves first, then the groups from the smallest; [] when there is none."""
+    index = {s: i for i, s in enumerate(uses)}
+    moves = [c for c in counts] + [(gi,) for gi in sorted(range(len(groups)),
+                                                          key=lambda g: len(groups[g]))]
+    pivots: dict[int, tuple[int, int]] = {}  # lowest bit -> (faces flipped, moves used)
+    for m, what in enumerate(moves):
+        vec = 0
+        for s, u in uses.items():
+            if _flips(u, what, groups):
+                vec |= 1 << index[s]
+        used = 1 << m
+        while vec:
+            low = vec & -vec
+            if low not in pivots:
+                pivots[low] = (vec, used)
+                break
+            pv, pu = pivots[low]
+            vec, used = vec ^ pv, used ^ pu
+    target = sum(1 << index[s] for s, v in parity.items() if v)
+    chosen = 0
+    while target:
+        low = target & -target
+        if low not in pivots:
+            return []
+        pv, pu = pivots[low]
+        target, chosen = target ^ pv, chosen ^ pu
+    return [what for m, what in enumerate(moves) if chosen >> m & 1]
 
 
 def refined_curves(gmsh, assigned: dict[int, int]) -> dict[int, int]:

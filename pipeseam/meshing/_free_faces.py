@@ -910,20 +910,12 @@ def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, 
                 x1[r] = project(x1[r])
         interior = np.r_[np.isin(tags, np.asarray(inner, dtype=np.int64)),
                          np.ones(len(x1) - len(x0), dtype=bool)]
-        free = changed.copy()
-        for _ in range(RINGS):
-            free[q1[free[q1].any(axis=1)].ravel()] = True
-        free &= interior
-        near = q1[free[q1].any(axis=1)]  # only these quads can change: their least
-        nq = normal(x1[near].mean(1))   # quality, not the face's, is what smoothing lifts
-        x2 = x1
-        if len(near):  # Laplacian passes first, or none (they can fold a thin band)
-            tries = [smoothed(x1, near, nq if not planar else nq[0], free, laplace=lap,
-                              project=None if planar else (lambda _r, p, f=project: f(p)))
-                     for lap in (LAPLACE_PASSES, 0)]
-            x2 = max(tries, key=lambda t: t[2])[0]
+        x2 = _smooth_near(x1, q1, changed, interior, normal, project, planar)
         x2, q2 = repaired(x2, q1, normal, project, fixed_edges=fixed)
         interior = np.r_[interior, np.ones(len(x2) - len(interior), dtype=bool)]
+        if len(q2) != len(q1) or np.any(q2 != q1):  # mended: smoothed again
+            x2 = _smooth_near(x2, q2, np.r_[changed, np.ones(len(x2) - len(x1), dtype=bool)],
+                              interior, normal, project, planar)
         _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
         after = score_face(gmsh, s)
         if after.no_inverted and after.no_triangles and after.min_sicn >= max(
@@ -935,6 +927,26 @@ def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, 
                         + ("" if after.no_inverted else ", inverted elements"))
         _put_back(gmsh, s, (inner, inner_x, inner_p), types, etags, enodes)
     return out
+
+
+def _smooth_near(x: np.ndarray, quads: np.ndarray, seed: np.ndarray, movable: np.ndarray,
+                 normal, project, planar: bool) -> np.ndarray:
+    """:func:`smoothed` on the ``movable`` nodes among the ``seed`` nodes and those
+    within :data:`RINGS` rings of them, measured on the quads they touch only (the least
+    quality elsewhere does not change); with and without Laplacian passes (they can
+    fold a thin band), the better kept."""
+    free = seed.copy()
+    for _ in range(RINGS):
+        free[quads[free[quads].any(axis=1)].ravel()] = True
+    free &= movable
+    near = quads[free[quads].any(axis=1)]
+    if not len(near):
+        return x
+    nq = normal(x[near].mean(1))
+    tries = [smoothed(x, near, nq if not planar else nq[0], free, laplace=lap,
+                      project=None if planar else (lambda _r, p, f=project: f(p)))
+             for lap in (LAPLACE_PASSES, 0)]
+    return max(tries, key=lambda t: t[2])[0]
 
 
 #: :func:`quads_only` keeps a face's new all-quad mesh when its minSICN is at least this

@@ -129,6 +129,10 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert q.min() > 0, (name, int(np.sum(q <= 0)))
     assert q.min() >= GMSH_ALONE_MIN[name], (name, q.min())
     assert res.report["conforming"]
+    # the surface stays where it is (smoothing puts nodes back on it); the exhaust's
+    # mesh was 2.0 % short before any smoothing of free faces (gmsh alone's: 0.7 %)
+    assert _area(res) == pytest.approx(float(np.sum(_face_props(res.shape)[1])),
+                                       rel=0.025 if name == "occt_ec_exhaust" else 0.01)
 
 
 def _area(res) -> float:

@@ -781,7 +781,7 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True
                                       len(x1))
         nq = normal(x1[q1].mean(1))
         x2, _, after_q = smoothed(x1, q1, nq if not planar else nq[0], free,
-                                  project=None if planar else (lambda _r, p, f=project: f(p)))
+                                  project=None if planar else _tracking(project, x1))
         start_q = float(quad_quality(x0, qi, normal(x0[qi].mean(1))).min())
         if after_q <= start_q + 1e-6:
             continue
@@ -804,19 +804,25 @@ def _put_back(gmsh, s: int, inner, types, etags, enodes) -> None:
 
 
 def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
-    """``normal(points)`` and ``project(point)`` of surface ``s`` (a plane: one normal, no
-    projection), and whether it is planar.  ``project`` keeps a point that gmsh would
-    move more than ``h`` / 4 (its closest-point search can end at a far critical point:
-    on a cylinder, the antipode of a point just outside it)."""
+    """``normal(points)`` and ``project(point, near=None)`` of surface ``s`` (a plane: one
+    normal, no projection), and whether it is planar.  gmsh's closest-point search can
+    end at a far critical point (on a cylinder, the antipode of a point just outside
+    it); ``project`` takes its answer only where it is no farther than ``near`` (a point
+    of the surface, so the closest point is at most that far), else returns ``near``;
+    without ``near``, where it is within ``h`` / 4, else keeps the point."""
     planar = gmsh.model.getType(2, s) == "Plane"
 
     def normal(points):
         uv = gmsh.model.getParametrization(2, s, np.asarray(points).ravel().tolist())
         return np.asarray(gmsh.model.getNormal(s, list(uv))).reshape(-1, 3)
 
-    def project(p):
+    def project(p, near=None):
+        p = np.asarray(p, dtype=float)
         q = np.asarray(gmsh.model.getClosestPoint(2, s, list(map(float, p)))[0])
-        return q if float(np.linalg.norm(q - p)) <= 0.25 * h else np.asarray(p, dtype=float)
+        d = float(np.linalg.norm(q - p))
+        if near is None:
+            return q if d <= 0.25 * h else p
+        return q if d <= 1.001 * float(np.linalg.norm(p - near)) + 1e-9 * h else near
 
     if planar:
         n0 = normal(x0.mean(0)[None])[0]
@@ -826,6 +832,19 @@ def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
 
         return normal, None, True
     return normal, project, False
+
+
+def _tracking(project, x: np.ndarray):
+    """``project(row, point)`` for :func:`smoothed`: each row's last position on the
+    surface (from ``x``) is the ``near`` of :func:`_face_frame`'s ``project``."""
+    last = np.array(x, dtype=float)
+
+    def along(r: int, p: np.ndarray) -> np.ndarray:
+        q = project(p, last[r])
+        last[r] = q
+        return q
+
+    return along
 
 
 def _curve_edges(gmsh, s: int, row: dict[int, int]) -> set[tuple[int, int]]:
@@ -944,7 +963,7 @@ def _smooth_near(x: np.ndarray, quads: np.ndarray, seed: np.ndarray, movable: np
         return x
     nq = normal(x[near].mean(1))
     tries = [smoothed(x, near, nq if not planar else nq[0], free, laplace=lap,
-                      project=None if planar else (lambda _r, p, f=project: f(p)))
+                      project=None if planar else _tracking(project, x))
              for lap in (LAPLACE_PASSES, 0)]
     return max(tries, key=lambda t: t[2])[0]
 

@@ -29,6 +29,10 @@ from pipeseam.occ.tessellate import model_size  # noqa: E402
 from tests._brep_checks import fixture  # noqa: E402
 
 DATA = Path(__file__).parent / "data" / "real"
+_FIXTURE_NAMES = ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline",
+                  "rmf_sweep_ellipse", "frenet_helix_sweep", "line_arc_line_sweep",
+                  "fused_bend", "pipe_on_plate_fillet", "tube_with_radial_hole",
+                  "hollow_pipe", "demo_assembly")
 
 #: gmsh alone's minSICN min over the whole model at diagonal / 60 (gmsh 4.15.2,
 #: ``python benchmarks/bench_mesh.py --set real``; gmsh alone takes 5-150 s per model,
@@ -292,3 +296,26 @@ def test_foreign_helix_pipe_patches_stay_structured():
     assert len(pipes) == 2 and res.report["transfinite_patches"] == 2
     assert all(len(s.triangles) == 0 and s.quality.min() > 0.85 for s in pipes)
     assert res.report["conforming"]
+
+
+@pytest.mark.parametrize("kind", ["split", "rotated"])
+@pytest.mark.parametrize("name", sorted(_FIXTURE_NAMES))
+def test_foreign_style_variants_all_quads(name, kind):
+    # what other CAD systems write (cad_fixtures.foreign: pipe faces split in halves,
+    # native seams turned), whole models at the default size: all quads, nothing
+    # inverted, conforming, the pipe faces structured (python benchmarks/bench_mesh.py
+    # --set foreign has gmsh alone beside them)
+    from cad_fixtures import FIXTURES, foreign
+
+    shape = foreign.foreign_fixture(name, kind, seed=0, base=FIXTURES[name]()).shape
+    res = mesh(shape)
+    nq, nt, q = _elements(res)
+    assert nt == 0 and nq > 0 and q.min() > 0, (nt, q.min())
+    assert res.report["conforming"]
+    pipe_min = res.report["pipe"]["min_sicn"]["min"]
+    if (name, kind) == ("demo_assembly", "rotated"):  # strict: says so once it is fixed
+        assert pipe_min < 0.5, "fixed: drop this branch"
+        pytest.xfail("two elbow patches of the assembly with turned native seams have "
+                     "sheared quads near a patch corner (minSICN 0.12, axis angle 1.2-1.8 "
+                     "deg against 0.01 elsewhere): not yet understood")
+    assert pipe_min >= 0.5

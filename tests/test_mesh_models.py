@@ -315,7 +315,8 @@ def test_foreign_style_variants_all_quads(name, kind):
     pipe_min = res.report["pipe"]["min_sicn"]["min"]
     if (name, kind) == ("demo_assembly", "rotated"):  # strict: says so once it is fixed
         assert pipe_min < 0.5, "fixed: drop this branch"
-        pytest.xfail("two elbow patches of the assembly with turned native seams have "
-                     "sheared quads near a patch corner (minSICN 0.12, axis angle 1.2-1.8 "
-                     "deg against 0.01 elsewhere): not yet understood")
+        pytest.xfail("two elbow patches of the assembly with turned native seams have a "
+                     "loop piece 0.13 long (the seam ends that close to the turned native "
+                     "seam's vertex) in a side of two curves: one element on it, a sliver "
+                     "column (minSICN 0.12)")
     assert pipe_min >= 0.5

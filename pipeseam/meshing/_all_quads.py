@@ -66,8 +66,8 @@ def _matchings(items: list[int]):
             yield [(a, items[k])] + m
 
 
-def pair_paths(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None = None
-               ) -> list[set[tuple[int, int]]]:
+def pair_paths(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None = None,
+               edges: dict | None = None) -> list[set[tuple[int, int]]]:
     """Ways to pair the triangles among ``elements``: each the set of mesh edges (sorted
     node pairs) that the pairing's paths cross an odd number of times.  The greedy
     pairing (closest pairs first) comes first; up to :data:`SMALL` triangles every
@@ -80,7 +80,7 @@ def pair_paths(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None
         return [set()]
     if len(tri) * len(elements) > MAX_DENSE:
         return []
-    edges = _element_edges(elements)
+    edges = edges if edges is not None else _element_edges(elements)
     cent = np.array([x[e].mean(0) for e in elements])
     dual, keys = [], []
     for key, uses in edges.items():
@@ -146,8 +146,13 @@ def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None 
     the nodes (new ones appended), the quads ``(q, 4)`` and a mask of the nodes whose
     quads changed; None when the triangles cannot be paired."""
     best, best_score = None, -np.inf
-    for marked in pair_paths(x, elements, fixed_edges):
-        got = _split(x, elements, marked)
+    edges = _element_edges(elements)
+    seen: set[frozenset] = set()
+    for marked in pair_paths(x, elements, fixed_edges, edges):
+        if frozenset(marked) in seen:  # pairings alike across a tree of elements
+            continue
+        seen.add(frozenset(marked))
+        got = _split(x, elements, marked, edges)
         if got is None:  # pragma: no cover - parity makes it impossible
             continue
         if score is None:
@@ -158,8 +163,8 @@ def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None 
     return best
 
 
-def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]]
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]],
+           edges: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """:func:`all_quads` for one pairing's ``marked`` edges."""
     pts = [p for p in np.asarray(x, dtype=float)]
     mid: dict[tuple[int, int], int] = {}
@@ -171,7 +176,7 @@ def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]
                 i = m.index(True)
                 tri_side[(min(e[i], e[(i + 1) % 3]), max(e[i], e[(i + 1) % 3]))] = e[(i + 2) % 3]
     merged: dict[int, list[int]] = {}  # two triangles across a marked edge: one quad
-    for key, uses in _element_edges(elements).items():
+    for key, uses in edges.items():
         if key in marked and len(uses) == 2 and all(
                 len(elements[k]) == 3 and sum(_marks(elements[k], marked)) == 1
                 for k, _ in uses):

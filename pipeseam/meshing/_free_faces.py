@@ -256,15 +256,19 @@ def _parity_solution(uses: dict, counts: dict, groups: list[list[int]], parity: 
     """Raises (free curves, 1-tuples of group indices) that together flip exactly the
     odd faces of ``parity``: Gaussian elimination over GF(2) on the faces each raise
     flips, free curves first, then the groups from the smallest; [] when there is none."""
+    odd_on: dict[int, int] = {}  # curve -> the faces (bits) that use it an odd number of times
+    for i, u in enumerate(uses.values()):
+        for c, k in u.items():
+            if k % 2:
+                odd_on[c] = odd_on.get(c, 0) | 1 << i
     index = {s: i for i, s in enumerate(uses)}
     moves = [c for c in counts] + [(gi,) for gi in sorted(range(len(groups)),
                                                           key=lambda g: len(groups[g]))]
     pivots: dict[int, tuple[int, int]] = {}  # lowest bit -> (faces flipped, moves used)
     for m, what in enumerate(moves):
         vec = 0
-        for s, u in uses.items():
-            if _flips(u, what, groups):
-                vec |= 1 << index[s]
+        for c in (groups[what[0]] if isinstance(what, tuple) else [what]):
+            vec ^= odd_on.get(c, 0)
         used = 1 << m
         while vec:
             low = vec & -vec

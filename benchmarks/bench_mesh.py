@@ -22,7 +22,9 @@ Real models (``tests/data/real/*.step``, size 1/60 of the bounding-box diagonal 
 over all faces: the share of quads, minSICN min / mean, inverted elements (minSICN < 0),
 the share of irregular interior nodes (valence not 4, counted face by face), duplicate
 nodes (nodes at the position of another node: cracks between faces or solids), and
-the number of faces whose minSICN min is below gmsh alone's on the same face.
+the number of faces whose minSICN min is below gmsh alone's on the same face, and the
+corner bound (the sine of the model's sharpest face corner under 90 degrees, measured at
+the element size: what no conforming quad mesh can much exceed).
 
 Foreign-style variants (``cad_fixtures.foreign``: each fixture with its pipe faces split
 in halves, and with its native seams turned; the fixture's default size): the same
@@ -56,7 +58,7 @@ HEAD = ("fixture", "method", "quads %", "minSICN min", "mean", "irregular %",
         "axis deg", "elements/req", "conf", "s")
 REAL_HEAD = ("model", "method", "faces", "curved: quads %", "minSICN min / mean",
              "irregular %", "all: quads %", "minSICN min / mean", "inverted", "irregular %",
-             "duplicate nodes", "faces below gmsh", "s")
+             "duplicate nodes", "faces below gmsh", "corner bound", "s")
 
 
 def _row(name: str, method: str, rep: dict, seconds: float) -> tuple:
@@ -147,7 +149,14 @@ def _real_row(name: str, method: str, m: dict, below: list[int] | None) -> tuple
     return (name, method, str(len(m["report"]["faces"])), *_fmt(cur), f"{al['quads']:.1f}",
             _fmt(al)[1], str(al["inverted"]), f"{al['irregular']:.1f}",
             str(m["duplicate_nodes"]), "-" if below is None else str(len(below)),
-            f"{m['seconds']:.1f}")
+            _bound(m["report"]), f"{m['seconds']:.1f}")
+
+
+def _bound(report: dict) -> str:
+    """The model's minSICN bound from its sharpest corners (``report["overall"]
+    ["sicn_bound"]``, pipeseam.meshing._corners), "-" where not measured."""
+    b = report.get("overall", {}).get("sicn_bound")
+    return "-" if b is None else f"{b:.2f}"
 
 
 def bench_real(name: str, factor: float, alone: dict | None = None

@@ -52,6 +52,13 @@ __all__ = ["DEFAULT_MIN_AROUND", "FORMATS", "MeshResult", "SurfaceMesh", "check_
 #: Output formats (by extension) that gmsh writes.
 FORMATS = (".msh", ".vtk", ".inp", ".unv", ".bdf", ".mesh")
 
+#: A pipe patch whose transfinite mesh has inverted elements or a minSICN below this
+#: (a torus elbow almost as tight as its tube: the elements along its inner side are
+#: squeezed to nothing) is meshed again unstructured too, and keeps the better mesh.
+POOR_PATCH = 0.3
+#: ... and keeps the unstructured mesh only if its minSICN is at least this much higher.
+PATCH_MARGIN = 0.1
+
 #: Fewest elements around a seamed pipe face unless asked otherwise (``min_around``).
 DEFAULT_MIN_AROUND = 8
 
@@ -229,6 +236,33 @@ def _summary(surfs: list[SurfaceMesh]) -> dict:
     return {"elements": nq + nt, "quads": nq,
             "quad_share": round(nq / (nq + nt), 4) if nq + nt else None,
             "min_sicn": mq.quality_stats(q)}
+
+
+#: Faces with a corner sharper than this are listed in ``report["corner_limited"]``
+#: (their minSICN cannot reach 0.3: sin(17.5 degrees) = 0.30).
+CORNER_NOTE_DEG = 17.5
+
+
+def _corner_limits(gmsh, faces: list[dict], h: float) -> list[dict]:
+    """Each face entry gets its smallest corner angle (``corner_deg``) and the minSICN
+    bound it sets (``sicn_bound``, :mod:`pipeseam.meshing._corners`); returns the faces
+    with corners under :data:`CORNER_NOTE_DEG`, as ``{"index", "corner_deg",
+    "sicn_bound", "min_sicn"}``."""
+    from pipeseam.meshing._corners import corner_bound
+    from pipeseam.meshing._free_faces import curve_uses, degenerate
+
+    out = []
+    for f in faces:
+        angle, bound = 180.0, 1.0
+        for t in f["surfaces"]:
+            uses = {c: k for c, k in curve_uses(gmsh, t).items() if not degenerate(gmsh, c, h)}
+            a, b = corner_bound(gmsh, t, h, uses)
+            angle, bound = min(angle, a), min(bound, b)
+        f["corner_deg"], f["sicn_bound"] = round(angle, 2), round(bound, 4)
+        if angle < CORNER_NOTE_DEG:
+            out.append({"index": f["index"], "corner_deg": f["corner_deg"],
+                        "sicn_bound": f["sicn_bound"], "min_sicn": f["min_sicn"]["min"]})
+    return out
 
 
 def _face_entry(index: int, role: str, surfs: list[SurfaceMesh], nodes: np.ndarray,
@@ -597,6 +631,21 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
     return counts, raised
 
 
+def _structured_unless_better(gmsh, poor: list[int], was: dict, remeshed: dict,
+                              sides: dict) -> None:
+    """Mesh the ``poor`` pipe patches transfinite again where the unstructured mesh
+    :func:`remesh_bad_faces` gave them is not clearly better (by :data:`PATCH_MARGIN`
+    in minSICN, or no longer inverted)."""
+    from pipeseam.meshing._free_faces import TRANSFINITE, _try
+
+    for t in poor:
+        if remeshed.get(t, {}).get("algorithm", 0) == 0 or not was[t].no_inverted:
+            continue
+        if score_face(gmsh, t).min_sicn < was[t].min_sicn + PATCH_MARGIN \
+                and _try(gmsh, [t], TRANSFINITE, {t: sides[t]}):
+            remeshed[t].update(algorithm=0, recombination=0)
+
+
 def _even_again(gmsh, faces: list[int], counts: dict, free_counts: dict, h: float,
                 groups: list[list[int]], patch_curves: set[int], free_quads: dict,
                 rounds: int = 2) -> list[int]:
@@ -707,10 +756,15 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         moved = relocate_patches(gmsh, [sides[t] for t in patches if face_of[t] not in st.blocks],
                                  inp_of, cuts, h)
     remeshed: dict[int, dict] = {}
+    unstructured: list[int] = []
     if structured and st.remesh:
-        inverted = [t for t in patches if not score_face(gmsh, t).no_inverted]
-        remeshed = remesh_bad_faces(gmsh, free + inverted,
-                                    {**free_quads, **{t: sides[t] for t in inverted}})
+        was = {t: score_face(gmsh, t) for t in patches}
+        poor = [t for t in patches if not was[t].no_inverted or was[t].min_sicn < POOR_PATCH]
+        remeshed = remesh_bad_faces(gmsh, free + poor,
+                                    {**free_quads, **{t: sides[t] for t in poor}})
+        _structured_unless_better(gmsh, poor, was, remeshed, sides)
+        unstructured = sorted({inp[face_of[t]] for t in poor
+                               if remeshed.get(t, {}).get("algorithm", 0) != 0})
         patches = [t for t in patches if remeshed.get(t, {}).get("algorithm", 0) == 0]
     if discs:
         from pipeseam.meshing._discs import smooth_discs
@@ -753,6 +807,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         by_face.setdefault(s.input_face, []).append(s)
     faces = [_face_entry(i, ss[0].role, ss, nodes, ss[0].role == "pipe")
              for i, ss in sorted(by_face.items())]
+    limited = _corner_limits(gmsh, faces, h)
     for f in faces:
         if f["index"] in around:
             f["elements_around"] = around[f["index"]]
@@ -772,6 +827,20 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
               "notes": _around_notes(raised, st.min_around),
               "overall": _summary(surfs), "pipe": _pipe_summary(faces, surfs),
               "faces": faces, "output": str(output) if output is not None else None}
+    report["overall"]["sicn_bound"] = min((f["sicn_bound"] for f in faces), default=1.0)
+    report["corner_limited"] = limited
+    if limited:
+        report["notes"].append(
+            f"{len(limited)} face(s) have corners under {CORNER_NOTE_DEG:g} degrees "
+            f"(the sharpest {min(f['corner_deg'] for f in limited):.1f}): no quad mesh that "
+            "conforms to them has a minSICN much above the sine of that angle "
+            "(report['corner_limited'], the faces' 'sicn_bound')")
+    if structured and st.remesh and unstructured:
+        report["notes"].append(
+            f"pipe face(s) {unstructured} meshed unstructured: their transfinite patches "
+            f"had inverted elements or minSICN below {POOR_PATCH}, the unstructured mesh "
+            "is better")
+    report["free_faces"]["pipe_faces_unstructured"] = unstructured
     if st.structured and not any(r == "pipe" for r in role):
         report["notes"].append("no pipe faces: every face meshed as a free face (no seams, "
                                "no structured pipe patches)")

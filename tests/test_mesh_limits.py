@@ -1,0 +1,117 @@
+"""What a face's geometry lets a quad mesh reach, and pipe patches that are too poor.
+
+Known answers:
+- a corner of interior angle ``theta`` below 90 degrees lies in one quad of any
+  conforming quad mesh, so that quad's minSICN is at most ``sin(theta)`` (a rhombus has
+  exactly that): a plate with a 10 degree corner has its top and bottom faces' corner at
+  10 degrees, their bound ``sin(10 deg) = 0.174``, and gmsh's minSICN of their meshes is
+  not above it;
+- a reflex corner (270 degrees, an L-shaped plate) bounds nothing: the L's faces have
+  their sharpest corner at 90 degrees and no bound;
+- a tangent (cusp) corner, a line running into an arc that touches it, has no angle at
+  all; an element of length ``l`` there sees the chord angle ``l / 2r`` (the arc of
+  radius ``r`` rises by ``l^2 / 2r``), 5.7 degrees at ``l = 1``, ``r = 5``: the face is
+  listed as corner-limited and its minSICN is low;
+- the tight 90-degree elbow of the real PVC model (torus R 17, r 16: its inner side is
+  1 long against 52 outside) has a transfinite patch of minSICN 0.12; it is meshed
+  unstructured instead (minSICN 0.40, all quads), and the report says so.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+pytest.importorskip("cadquery")
+pytest.importorskip("gmsh")
+
+import cadquery as cq  # noqa: E402
+
+from pipeseam.meshing import mesh  # noqa: E402
+from pipeseam.occ import read_shape  # noqa: E402
+from pipeseam.occ.tessellate import model_size  # noqa: E402
+
+DATA = Path(__file__).parent / "data" / "real"
+
+
+def _planar(res) -> list[dict]:
+    """The faces of a plate lying in z = const (top and bottom)."""
+    out = []
+    for f in res.report["faces"]:
+        tags = set(f["surfaces"])
+        nodes = np.unique(np.concatenate(
+            [np.r_[s.quads.ravel(), s.triangles.ravel()] for s in res.surfaces if s.tag in tags]))
+        if np.ptp(res.nodes[nodes][:, 2]) < 1e-9:
+            out.append(f)
+    return out
+
+
+def test_sharp_corner_bounds_the_quality():
+    theta = 10.0
+    a = math.radians(theta)
+    plate = (cq.Workplane("XY").polyline([(0, 0), (40, 0), (40 * math.cos(a), 40 * math.sin(a))])
+             .close().extrude(2.0))
+    res = mesh(plate.val(), size=2.0)
+    flat = _planar(res)
+    assert len(flat) == 2
+    for f in flat:
+        assert f["corner_deg"] == pytest.approx(theta, abs=0.5)
+        assert f["sicn_bound"] == pytest.approx(math.sin(a), abs=0.01)
+        assert f["min_sicn"]["min"] <= f["sicn_bound"] + 0.02  # the bound holds
+    limited = {f["index"] for f in res.report["corner_limited"]}
+    assert {f["index"] for f in flat} <= limited
+    assert res.report["overall"]["sicn_bound"] == pytest.approx(math.sin(a), abs=0.01)
+    assert any("corners under" in n for n in res.report["notes"])
+
+
+def test_reflex_corner_bounds_nothing():
+    plate = (cq.Workplane("XY").polyline([(0, 0), (20, 0), (20, 8), (8, 8), (8, 20), (0, 20)])
+             .close().extrude(2.0))
+    res = mesh(plate.val(), size=2.0)
+    flat = _planar(res)
+    assert len(flat) == 2
+    for f in flat:
+        assert f["corner_deg"] == pytest.approx(90.0, abs=0.5)  # not 270's 90 between chords
+        assert f["sicn_bound"] == pytest.approx(1.0)
+    assert res.report["corner_limited"] == []
+    assert res.report["overall"]["sicn_bound"] == pytest.approx(1.0)
+
+
+def test_cusp_bounds_the_quality_by_almost_nothing():
+    # the x axis from 0 to 5, x = 5 up to y = 5, back along the circle of radius 5
+    # centred at (0, 5), which touches the x axis at the origin (and x = 5 at (5, 5))
+    r = 5.0
+    mid = (r * math.sin(math.pi / 4), r - r * math.cos(math.pi / 4))
+    plate = (cq.Workplane("XY").moveTo(0, 0).lineTo(r, 0).lineTo(r, r)
+             .threePointArc(mid, (0, 0)).close().extrude(1.0))
+    res = mesh(plate.val(), size=1.0)
+    flat = _planar(res)
+    assert len(flat) == 2
+    limited = {f["index"] for f in res.report["corner_limited"]}
+    for f in flat:  # the arc rises by l^2 / 2r over an element of length l = 1 (chord
+        # angle l / 2r, 5.7 degrees): what an element at the cusp sees
+        assert f["corner_deg"] == pytest.approx(math.degrees(1.0 / (2 * r)), abs=1.0)
+        assert f["sicn_bound"] < 0.15 and f["index"] in limited
+        assert f["min_sicn"]["min"] < 0.3  # low indeed, as the bound warns
+
+
+@pytest.mark.xdist_group("real_models")
+def test_real_tight_elbow_meshed_unstructured():
+    shape = read_shape(DATA / "fcl_pvc_elbow90_32mm.step")
+    res = mesh(shape, size=model_size(shape) / 60.0)
+    faces = {f["index"]: f for f in res.report["faces"]}
+    poor = res.report["free_faces"]["pipe_faces_unstructured"]
+    assert poor == [17]
+    tight = faces[17]
+    assert tight["role"] == "pipe" and not tight["structured"]
+    assert tight["quad_share"] == 1.0 and tight["min_sicn"]["min"] >= 0.3
+    assert any("meshed unstructured" in n for n in res.report["notes"])
+    others = [f for i, f in faces.items() if f["role"] == "pipe" and i != 17]
+    assert others and all(f["structured"] for f in others)  # the rest stay transfinite
+    q = np.concatenate([s.quality for s in res.surfaces])
+    assert q.min() >= 0.3 and all(len(s.triangles) == 0 for s in res.surfaces)
+    assert res.report["conforming"]

@@ -1,4 +1,4 @@
-"""What a face's geometry lets a quad mesh reach, and pipe patches that are too poor.
+"""What a face's geometry lets a quad mesh reach; pipe patches that are too poor; rings.
 
 Known answers:
 - a corner of interior angle ``theta`` below 90 degrees lies in one quad of any
@@ -14,7 +14,11 @@ Known answers:
   listed as corner-limited and its minSICN is low;
 - the tight 90-degree elbow of the real PVC model (torus R 17, r 16: its inner side is
   1 long against 52 outside) has a transfinite patch of minSICN 0.12; it is meshed
-  unstructured instead (minSICN 0.40, all quads), and the report says so.
+  unstructured instead (minSICN 0.40, all quads), and the report says so;
+- a planar face between two loops of similar length (a nut's face between its hexagon
+  and a circle) gets the same number of elements on both loops, so that a ring of quads
+  fits between them; a plate with a hole a tenth of its size does not (its loops keep
+  their own counts, about length / size).
 """
 
 from __future__ import annotations
@@ -115,3 +119,52 @@ def test_real_tight_elbow_meshed_unstructured():
     q = np.concatenate([s.quality for s in res.surfaces])
     assert q.min() >= 0.3 and all(len(s.triangles) == 0 for s in res.surfaces)
     assert res.report["conforming"]
+
+
+def _loop_edges(res, index: int) -> list[int]:
+    """Boundary edges of face ``index``'s mesh, per loop (largest first)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from pipeseam.meshing.quality import edge_use_counts, element_edges
+
+    ss = [s for s in res.surfaces if s.input_face == index]
+    edges = np.vstack([element_edges(s.quads, s.triangles) for s in ss])
+    e, n = edge_use_counts(edges)
+    b = e[n == 1]
+    nodes, inv = np.unique(b, return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    g = coo_matrix((np.ones(len(b)), (inv[:, 0], inv[:, 1])), shape=(len(nodes),) * 2)
+    k, lab = connected_components(g, directed=False)
+    return sorted((int(np.sum(lab[inv[:, 0]] == i)) for i in range(k)), reverse=True)
+
+
+def _cap(res) -> dict:
+    """The top face (z = 2) of a 2-thick plate."""
+    for f in _planar(res):
+        tags = set(f["surfaces"])
+        if any(res.nodes[s.quads.ravel()][:, 2].mean() > 1.0 for s in res.surfaces
+               if s.tag in tags and len(s.quads)):
+            return f
+    raise AssertionError("no top face")
+
+
+def test_nut_face_is_a_ring_of_equal_loops():
+    a = 10.0  # hexagon side (circumradius); the hole's radius 7: loops 60 and 44
+    hexagon = [(a * math.cos(k * math.pi / 3), a * math.sin(k * math.pi / 3)) for k in range(6)]
+    nut = cq.Workplane("XY").polyline(hexagon).close().extrude(2.0).faces(">Z").workplane() \
+        .hole(14.0)
+    res = mesh(nut.val(), size=2.0)
+    top = _cap(res)
+    loops = _loop_edges(res, top["index"])
+    assert len(loops) == 2 and loops[0] == loops[1], loops
+    assert top["quad_share"] == 1.0 and top["min_sicn"]["min"] >= 0.5
+
+
+def test_plate_with_small_hole_keeps_its_loops_counts():
+    plate = cq.Workplane("XY").rect(40.0, 40.0).extrude(2.0).faces(">Z").workplane().hole(4.0)
+    res = mesh(plate.val(), size=2.0)
+    loops = _loop_edges(res, _cap(res)["index"])
+    assert len(loops) == 2
+    assert loops[0] == pytest.approx(160 / 2.0, rel=0.1)  # the square: 160 long
+    assert loops[1] == pytest.approx(4 * math.pi / 2.0, abs=3)  # the hole: 12.6 long

@@ -474,9 +474,16 @@ def _corner_angle(gmsh, p: int, curves: list[int]) -> float | None:
     return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
 
 
-def rings(gmsh, faces: list[int], max_curves: int = 2) -> dict:
+#: A planar two-loop face is a ring (:func:`rings`) only if its longer loop is at most
+#: this many times as long as the shorter (else equal counts would make the elements on
+#: one loop this many times as long as on the other: a plate with a small hole).
+RING_RATIO = 2.0
+
+
+def rings(gmsh, faces: list[int], max_curves: int = 8) -> dict:
     """The planar faces of ``faces`` with two loops of at most ``max_curves`` curves each
-    that share no curve (unseamed annuli between two pipe ends):
+    that share no curve and are of similar length (:data:`RING_RATIO`): unseamed annuli
+    between two pipe ends, a nut's face between its hexagon and a circle;
     surface -> :class:`~pipeseam.meshing._patch_sides.PatchSides` with the loops as
     sides 1 and 3 and sides 0 and 2 empty, so that the count solver gives both loops
     the same number of elements (a ring of quads fits between them)."""
@@ -492,7 +499,9 @@ def rings(gmsh, faces: list[int], max_curves: int = 2) -> dict:
         a, b = ([abs(int(c)) for c in loop] for loop in loops)
         if 0 < len(a) <= max_curves and 0 < len(b) <= max_curves and not set(a) & set(b) \
                 and len(set(a)) == len(a) and len(set(b)) == len(b):
-            out[s] = PatchSides(s, [[], a, [], b], [])
+            la, lb = (sum(gmsh.model.occ.getMass(1, c) for c in loop) for loop in (a, b))
+            if max(la, lb) <= RING_RATIO * min(la, lb):
+                out[s] = PatchSides(s, [[], a, [], b], [])
     return out
 
 

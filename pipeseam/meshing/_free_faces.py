@@ -396,7 +396,9 @@ def _try(gmsh, faces: list[int], config: tuple[int, int], quads: dict) -> bool:
 
 
 def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
-                     first: tuple[int, int] = ALTERNATIVES[0]) -> dict[int, dict]:
+                     first: tuple[int, int] = ALTERNATIVES[0],
+                     blossom_only: set[int] | frozenset = frozenset(),
+                     frontal_only: set[int] | frozenset = frozenset()) -> dict[int, dict]:
     """Mesh again, with the :data:`ALTERNATIVES`, the faces whose mesh is not good.
 
     Parameters
@@ -409,6 +411,13 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
     quads : dict, optional
         Surface -> its four sides (:class:`~pipeseam.meshing._patch_sides.PatchSides`),
         for the faces meshed transfinite.
+    blossom_only : set, optional
+        Surfaces tried with Blossom recombination only (gmsh 4.15 crashed the process
+        with Frontal-Delaunay for quads and simple recombination on a cone patch of the
+        pneumatic cylinder).
+    frontal_only : set, optional
+        Surfaces tried like an apex face, with :data:`APEX_ALGORITHM` and Blossom only
+        (Frontal-Delaunay for quads crashed gmsh on those cone patches with Blossom too).
 
     Returns
     -------
@@ -422,12 +431,13 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
     bad = [s for s, (sc, _) in best.items() if not sc.good]
     tried = {s: 1 for s in bad}
     scale = _model_scale(gmsh)
-    apex = {s for s in bad if has_apex(gmsh, s, scale)}
+    apex = {s for s in bad if has_apex(gmsh, s, scale) or s in frontal_only}
     curves = sorted({c for s in bad for c in curve_uses(gmsh, s)})
     for config in ALTERNATIVES:
         todo = [s for s in bad if not best[s][0].good
                 and (config != first or s in quads)
-                and (s not in apex or config == (APEX_ALGORITHM, first[1]))]
+                and (s not in apex or config == (APEX_ALGORITHM, first[1]))
+                and (s not in blossom_only or config[1] == 1 or config == TRANSFINITE)]
         if not todo:
             continue
         for s in todo:

@@ -761,7 +761,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         was = {t: score_face(gmsh, t) for t in patches}
         poor = [t for t in patches if not was[t].no_inverted or was[t].min_sicn < POOR_PATCH]
         remeshed = remesh_bad_faces(gmsh, free + poor,
-                                    {**free_quads, **{t: sides[t] for t in poor}})
+                                    {**free_quads, **{t: sides[t] for t in poor}},
+                                    blossom_only={t for t in poor if was[t].no_inverted},
+                                    frontal_only={t for t in poor if was[t].no_inverted
+                                                  and gmsh.model.getType(2, t) == "Cone"})
         _structured_unless_better(gmsh, poor, was, remeshed, sides)
         unstructured = sorted({inp[face_of[t]] for t in poor
                                if remeshed.get(t, {}).get("algorithm", 0) != 0})

@@ -38,7 +38,11 @@ _FIXTURE_NAMES = ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline"
 #: ``python benchmarks/bench_mesh.py --set real``; gmsh alone takes 5-150 s per model,
 #: too long to run here).
 GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28,
+                  "fcl_key_ring_18_9mm": 0.57, "fcl_pvc_elbow90_32mm": -0.70,
                   "occt_ec_exhaust": -0.44, "trimesh_featuretype": 0.13}
+#: The real models that keep a few triangles (small faces where an all-quad fill would
+#: invert an element), with gmsh alone's minSICN min and our share of quads at least.
+WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.98), "fcl_racor_fitting": (-0.07, 0.99)}
 
 
 def _elements(res, pred=lambda s: True) -> tuple[int, int, np.ndarray]:
@@ -134,9 +138,29 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert q.min() >= GMSH_ALONE_MIN[name], (name, q.min())
     assert res.report["conforming"]
     # the surface stays where it is (smoothing puts nodes back on it); the exhaust's
-    # mesh was 2.0 % short before any smoothing of free faces (gmsh alone's: 0.7 %)
-    assert _area(res) == pytest.approx(float(np.sum(_face_props(res.shape)[1])),
-                                       rel=0.025 if name == "occt_ec_exhaust" else 0.01)
+    # mesh was 2.0 % short before any smoothing of free faces (gmsh alone's: 0.7 %); the
+    # key ring's wire has 8 elements round it: chords 2.5 % shorter than the circle
+    rel = {"occt_ec_exhaust": 0.025, "fcl_key_ring_18_9mm": 0.03}.get(name, 0.01)
+    assert _area(res) == pytest.approx(float(np.sum(_face_props(res.shape)[1])), rel=rel)
+
+
+@pytest.mark.xdist_group("real_models")
+@pytest.mark.parametrize("name", sorted(WITH_TRIANGLES))
+def test_real_model_with_triangles_meshed_and_no_worse_than_gmsh_alone(name):
+    # the pneumatic cylinder crashed the process (gmsh 4.15, a segmentation fault) when
+    # its poor cone patches were meshed again with Frontal-Delaunay for quads
+    res = _real(name)
+    alone_min, share = WITH_TRIANGLES[name]
+    nq, nt, q = _elements(res)
+    assert nq / (nq + nt) >= share, (name, nt)
+    assert q.min() > 0 and q.min() >= alone_min, (name, q.min())
+    assert res.report["conforming"]
+    assert all(len(s.quads) + len(s.triangles) for s in res.surfaces)  # no face dropped
+    # where the worst element is: at or near a corner's bound (a thread's end: corners
+    # of 1.8 degrees on the racor)
+    if name == "fcl_racor_fitting":
+        assert res.report["overall"]["sicn_bound"] < 0.05
+        assert q.min() <= res.report["overall"]["sicn_bound"] + 0.02
 
 
 def _area(res) -> float:

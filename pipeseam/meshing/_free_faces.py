@@ -437,7 +437,7 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
         todo = [s for s in bad if not best[s][0].good
                 and (config != first or s in quads)
                 and (s not in apex or config == (APEX_ALGORITHM, first[1]))
-                and (s not in blossom_only or config[1] == 1 or config == TRANSFINITE)]
+                and (s not in blossom_only or config[1] == 1)]
         if not todo:
             continue
         for s in todo:

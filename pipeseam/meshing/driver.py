@@ -12,7 +12,10 @@ the same count classes; the rest get gmsh's Frontal-Delaunay for quads with Blos
 recombination, every curve's count chosen so that each face has an even number of
 boundary edges (all quads possible); a face that still has triangles, inverted elements
 or minSICN below 0.6 is meshed again with other algorithms and keeps the best (so is a
-pipe patch with inverted elements).
+pipe patch with inverted elements or minSICN below :data:`POOR_PATCH`, which keeps an
+unstructured mesh only where it is clearly better).  The report also says what each
+face's geometry allows: its sharpest corner and the minSICN bound that sets
+(:mod:`pipeseam.meshing._corners`).
 
 ``structured=False`` is the anchor: gmsh alone on the unseamed model, quasi-structured
 quads (``Mesh.Algorithm = 11``, ``Mesh.RecombineAll = 1``).

@@ -21,19 +21,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeseam.meshing._free_faces import curve_end_at
+
 __all__ = ["corner_bound"]
 
 
-
 def _probe(gmsh, c: int, p: np.ndarray, dist: float) -> np.ndarray | None:
-    """A point about ``dist`` along curve ``c`` from its end at ``p``."""
-    (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
-    x0, x1 = (np.asarray(gmsh.model.getValue(1, c, [t])) for t in (t0, t1))
+    """A point about ``dist`` along curve ``c`` from its end at ``p`` (at most half
+    way along it)."""
     length = gmsh.model.occ.getMass(1, c)
     if not length > 0:
         return None
-    f = min(dist / length, 0.5)  # at most half the curve
-    t = t0 + f * (t1 - t0) if np.linalg.norm(x0 - p) <= np.linalg.norm(x1 - p) else t1 - f * (t1 - t0)
+    t_here, t_there = curve_end_at(gmsh, c, p)
+    t = t_here + min(dist / length, 0.5) * (t_there - t_here)
     return np.asarray(gmsh.model.getValue(1, c, [t]))
 
 
@@ -52,8 +52,7 @@ def corner_bound(gmsh, s: int, size: float, curves: dict[int, int]) -> tuple[flo
         if len(cs) != 2 or cs[0] == cs[1]:  # a seam's end, a closed curve's vertex
             continue
         xp = np.asarray(gmsh.model.getValue(0, p, []))
-        dist = size
-        a, b = (_probe(gmsh, c, xp, dist) for c in cs)
+        a, b = (_probe(gmsh, c, xp, size) for c in cs)
         if a is None or b is None:
             continue
         da, db = a - xp, b - xp

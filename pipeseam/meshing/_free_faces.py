@@ -42,7 +42,7 @@ import numpy as np
 
 __all__ = ["ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
-           "improve_faces", "repaired", "smoothed"]
+           "curve_end_at", "improve_faces", "repaired", "smoothed"]
 
 #: gmsh element type numbers.
 _TRI, _QUAD = 2, 3
@@ -465,6 +465,13 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
                 "tried": tried[s]} for s in bad}
 
 
+def curve_end_at(gmsh, c: int, xp: np.ndarray) -> tuple[float, float]:
+    """Curve ``c``'s parameter at its end nearest the point ``xp``, and at its other end."""
+    (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
+    x0, x1 = (np.asarray(gmsh.model.getValue(1, c, [t])) for t in (t0, t1))
+    return (t0, t1) if np.linalg.norm(x0 - xp) <= np.linalg.norm(x1 - xp) else (t1, t0)
+
+
 def _corner_angle(gmsh, p: int, curves: list[int]) -> float | None:
     """Angle in degrees at point ``p`` between the two of ``curves`` that end there."""
     xp = np.asarray(gmsh.model.getValue(0, p, []))
@@ -473,11 +480,9 @@ def _corner_angle(gmsh, p: int, curves: list[int]) -> float | None:
         ends = [abs(t) for _, t in gmsh.model.getBoundary([(1, c)], oriented=False)]
         if p not in ends:
             continue
-        (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
-        x0, x1 = (np.asarray(gmsh.model.getValue(1, c, [t])) for t in (t0, t1))
-        at_start = np.linalg.norm(x0 - xp) <= np.linalg.norm(x1 - xp)
-        d = np.asarray(gmsh.model.getDerivative(1, c, [t0 if at_start else t1]))
-        dirs.append(d if at_start else -d)
+        t_here, t_there = curve_end_at(gmsh, c, xp)
+        d = np.asarray(gmsh.model.getDerivative(1, c, [t_here]))
+        dirs.append(d if t_here < t_there else -d)
     if len(dirs) != 2 or min(np.linalg.norm(d) for d in dirs) == 0:
         return None
     a, b = (d / np.linalg.norm(d) for d in dirs)

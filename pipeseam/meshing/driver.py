@@ -844,8 +844,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     if structured and st.remesh and unstructured:
         report["notes"].append(
             f"pipe face(s) {unstructured} meshed unstructured: their transfinite patches "
-            f"had inverted elements or minSICN below {POOR_PATCH}, the unstructured mesh "
-            "is better")
+            f"had inverted elements or minSICN below {POOR_PATCH}, and the unstructured mesh "
+            f"is better (by {PATCH_MARGIN} at least where nothing was inverted)")
     report["free_faces"]["pipe_faces_unstructured"] = unstructured
     if st.structured and not any(r == "pipe" for r in role):
         report["notes"].append("no pipe faces: every face meshed as a free face (no seams, "

@@ -133,3 +133,34 @@ def test_parity_solution_flips_exactly_the_odd_faces():
         flipped = {s for s, u in uses.items() if sum(_flips(u, w, groups) for w in got) % 2}
         assert flipped == odd, (odd, got)
     assert _parity_solution(uses, counts, groups, {s: int(s == "C") for s in uses}) == []
+
+
+def test_poor_merge_is_two_triangles_at_a_straight_boundary():
+    """Two triangles ``i a b`` and ``i b c`` with ``a b c`` on a straight line merge into
+    a quad with a 180-degree corner at ``b`` (least corner quality 0): a poor merge.  The
+    two halves of a unit square across its diagonal merge into the square (quality 1)."""
+    from pipeseam.meshing._all_quads import MERGE_FLOOR, _poor_merges
+
+    x = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 1, 0]], dtype=float)  # a b c i
+    el = [[3, 0, 1], [3, 1, 2]]
+    assert _poor_merges(x, el, np.array([[0, 1]]), np.array([[1, 3]])).tolist() == [True]
+    sq = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    el = [[0, 1, 2], [0, 2, 3]]
+    assert _poor_merges(sq, el, np.array([[0, 1]]), np.array([[0, 2]])).tolist() == [False]
+    assert 0 < MERGE_FLOOR < 1
+
+
+def test_keep_returns_the_best_rated_splits_and_the_first_pairing():
+    """With ``keep``, :func:`all_quads` returns up to that many all-quad splits, the best
+    rated first and the first pairing of :func:`pair_paths` among them; each is all quads
+    with the strip's area."""
+    x, el = _strip(4)
+    nz = np.array([0.0, 0.0, 1.0])
+    got = all_quads(x, el, score=lambda y, q: quad_quality(y, q, nz).min(), keep=3)
+    assert 1 <= len(got) <= 3
+    first = all_quads(x, el)
+    assert any(np.array_equal(q, first[1]) for _, q, _ in got)
+    rates = [quad_quality(y, q, nz).min() for y, q, _ in got]
+    assert rates[0] == max(rates)
+    for y, q, _ in got:
+        assert q.shape[1] == 4 and _area(y, q) == pytest.approx(_area(x, el), rel=1e-12)

@@ -29,11 +29,16 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-__all__ = ["MAX_DENSE", "PUSH", "SMALL", "all_quads", "pair_paths"]
+__all__ = ["DETOUR", "MAX_DENSE", "MERGE_FLOOR", "PUSH", "SMALL", "all_quads", "pair_paths"]
 
 #: A triangle's one new node is pushed this fraction of its height away from the opposite
 #: corner (into the neighbour), so that the quad it makes is not flat.
 PUSH = 0.25
+
+#: Two triangles whose union is a quad of least corner quality below this are paired
+#: by another path first (a path across their common edge costs :data:`DETOUR` times
+#: more); the plain pairing is tried as well, and the better kept.
+MERGE_FLOOR, DETOUR = 0.3, 100.0
 
 #: Up to this many triangles on a face, every way to pair them is tried.
 SMALL = 8
@@ -95,11 +100,50 @@ def pair_paths(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None
     w = (np.linalg.norm(cent[d[:, 0]] - cent[d[:, 1]], axis=1) + 1e-12 * np.ptp(x)) \
         / np.maximum(cross, 1e-12 * np.ptp(x))  # the split halves the crossed edge
     n = len(elements)
-    g = coo_matrix((np.r_[w, w], (np.r_[d[:, 0], d[:, 1]], np.r_[d[:, 1], d[:, 0]])),
-                   shape=(n, n)).tocsr()
-    _, label = connected_components(g, directed=False)
+    bad = _poor_merges(x, elements, d, k)
+    _, label = connected_components(_graph(w, d, n), directed=False)
     if np.any(np.bincount(label[tri]) % 2):
         return []
+    out: list[set[tuple[int, int]]] = []
+    for weights in ([w * np.where(bad, DETOUR, 1.0), w] if bad.any() else [w]):
+        out += _pairings(_graph(weights, d, n), tri, dual, keys)
+    return out
+
+
+def _graph(w: np.ndarray, d: np.ndarray, n: int):
+    return coo_matrix((np.r_[w, w], (np.r_[d[:, 0], d[:, 1]], np.r_[d[:, 1], d[:, 0]])),
+                      shape=(n, n)).tocsr()
+
+
+def _poor_merges(x: np.ndarray, elements: list[list[int]], d: np.ndarray, k: np.ndarray
+                 ) -> np.ndarray:
+    """For each dual edge ``d`` (across mesh edge ``k``): whether it joins two triangles
+    whose union is a poor quad (least corner quality below :data:`MERGE_FLOOR`: two
+    triangles at a straight boundary make a flat corner there)."""
+    bad = np.zeros(len(d), dtype=bool)
+    for r, (a, b) in enumerate(d.tolist()):
+        e1, e2 = elements[a], elements[b]
+        if len(e1) != 3 or len(e2) != 3:
+            continue
+        u, v = int(k[r, 0]), int(k[r, 1])
+        p = next(c for c in e1 if c not in (u, v))
+        q = next(c for c in e2 if c not in (u, v))
+        # e1 runs u -> v or v -> u; the quad goes p, u, q, v in e1's orientation
+        i = e1.index(p)
+        quad = [p, e1[(i + 1) % 3], q, e1[(i + 2) % 3]]
+        c = x[quad]
+        nrm = np.cross(c[2] - c[0], c[3] - c[1])
+        worst = np.inf
+        for j in range(4):
+            s, t = c[(j + 1) % 4] - c[j], c[j - 1] - c[j]
+            worst = min(worst, 2 * float(np.cross(s, t) @ nrm) / max(
+                float(np.linalg.norm(nrm)) * float(s @ s + t @ t), 1e-300))
+        bad[r] = worst < MERGE_FLOOR
+    return bad
+
+
+def _pairings(g, tri: np.ndarray, dual: list, keys: list) -> list[set[tuple[int, int]]]:
+    """:func:`pair_paths` on the dual graph ``g``."""
     dist, pred = dijkstra(g, directed=False, indices=tri, return_predecessors=True)
     key_of = {(int(a), int(b)): k for (a, b), k in zip(dual, keys, strict=True)}
     key_of.update({(b, a): k for (a, b), k in list(key_of.items())})
@@ -139,28 +183,36 @@ def _marks(e: list[int], marked: set) -> list[bool]:
 
 
 def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None = None,
-              score=None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+              score=None, keep: int = 1):
     """``elements`` (triangles and quads, rows of ``x``, one orientation) filled with
     quads only (module docstring).  Of the pairings of :func:`pair_paths`, the one whose
     quads ``score(nodes, quads)`` rates highest (without ``score``: the first).  Returns
     the nodes (new ones appended), the quads ``(q, 4)`` and a mask of the nodes whose
-    quads changed; None when the triangles cannot be paired."""
-    best, best_score = None, -np.inf
+    quads changed; None when the triangles cannot be paired.  With ``keep`` > 1, a list
+    of up to ``keep`` such results, best first, the first pairing of :func:`pair_paths`
+    always among them (smoothing can lift a pairing that rates low as split)."""
+    got_all: list[tuple[float, int, tuple]] = []
     edges = _element_edges(elements)
     seen: set[frozenset] = set()
-    for marked in pair_paths(x, elements, fixed_edges, edges):
+    for n, marked in enumerate(pair_paths(x, elements, fixed_edges, edges)):
         if frozenset(marked) in seen:  # pairings alike across a tree of elements
             continue
         seen.add(frozenset(marked))
         got = _split(x, elements, marked, edges)
         if got is None:  # pragma: no cover - parity makes it impossible
             continue
-        if score is None:
+        if score is None and keep == 1:
             return got
-        sc = float(score(got[0], got[1]))
-        if best is None or sc > best_score:
-            best, best_score = got, sc
-    return best
+        got_all.append((-np.inf if score is None else float(score(got[0], got[1])), n, got))
+    if not got_all:
+        return None if keep == 1 else []
+    ranked = sorted(got_all, key=lambda t: (-t[0], t[1]))
+    if keep == 1:
+        return ranked[0][2]
+    chosen = ranked[:keep]
+    if all(t[1] != got_all[0][1] for t in chosen):
+        chosen = chosen[:keep - 1] + [got_all[0]]
+    return [t[2] for t in chosen]
 
 
 def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]],

@@ -947,22 +947,14 @@ def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, 
             nq = (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
             return quad_quality(y, q, nq).min()
 
-        got = all_quads(x0, elements, fixed, score)
-        if got is None:
+        got = all_quads(x0, elements, fixed, score, keep=CANDIDATES)
+        if not got:
             entry["why"] = "the triangles cannot be paired"
             continue
-        x1, q1, changed = got
-        if project is not None:
-            for r in range(len(x0), len(x1)):
-                x1[r] = project(x1[r])
-        interior = np.r_[np.isin(tags, np.asarray(inner, dtype=np.int64)),
-                         np.ones(len(x1) - len(x0), dtype=bool)]
-        x2 = _smooth_near(x1, q1, changed, interior, normal, project, planar)
-        x2, q2 = repaired(x2, q1, normal, project, fixed_edges=fixed)
-        interior = np.r_[interior, np.ones(len(x2) - len(interior), dtype=bool)]
-        if len(q2) != len(q1) or np.any(q2 != q1):  # mended: smoothed again
-            x2 = _smooth_near(x2, q2, np.r_[changed, np.ones(len(x2) - len(x1), dtype=bool)],
-                              interior, normal, project, planar)
+        inner_rows = np.isin(tags, np.asarray(inner, dtype=np.int64))
+        x2, q2, interior = max((_finished(x1, q1, changed, inner_rows, fixed, normal, project,
+                                          planar) for x1, q1, changed in got),
+                               key=lambda t: score(t[0], t[1]))
         _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
         after = score_face(gmsh, s)
         if after.no_inverted and after.no_triangles and after.min_sicn >= max(
@@ -974,6 +966,30 @@ def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, 
                         + ("" if after.no_inverted else ", inverted elements"))
         _put_back(gmsh, s, (inner, inner_x, inner_p), types, etags, enodes)
     return out
+
+
+#: :func:`quads_only` smooths this many of a face's best-rated all-quad splits and
+#: keeps the best smoothed one.
+CANDIDATES = 3
+
+
+def _finished(x1: np.ndarray, q1: np.ndarray, changed: np.ndarray, inner_rows: np.ndarray,
+              fixed: set, normal, project, planar: bool):
+    """An all-quad split of a face (:func:`~pipeseam.meshing._all_quads.all_quads`)
+    put on the surface, smoothed and mended; returns the nodes, the quads and the mask of
+    the interior nodes (the old face's inner nodes and every new one)."""
+    x1 = x1.copy()
+    if project is not None:
+        for r in range(len(inner_rows), len(x1)):
+            x1[r] = project(x1[r])
+    interior = np.r_[inner_rows, np.ones(len(x1) - len(inner_rows), dtype=bool)]
+    x2 = _smooth_near(x1, q1, changed, interior, normal, project, planar)
+    x2, q2 = repaired(x2, q1, normal, project, fixed_edges=fixed)
+    interior = np.r_[interior, np.ones(len(x2) - len(interior), dtype=bool)]
+    if len(q2) != len(q1) or np.any(q2 != q1):  # mended: smoothed again
+        x2 = _smooth_near(x2, q2, np.r_[changed, np.ones(len(x2) - len(x1), dtype=bool)],
+                          interior, normal, project, planar)
+    return x2, q2, interior
 
 
 def _smooth_near(x: np.ndarray, quads: np.ndarray, seed: np.ndarray, movable: np.ndarray,

@@ -164,3 +164,62 @@ def test_keep_returns_the_best_rated_splits_and_the_first_pairing():
     assert rates[0] == max(rates)
     for y, q, _ in got:
         assert q.shape[1] == 4 and _area(y, q) == pytest.approx(_area(x, el), rel=1e-12)
+
+
+def test_tracking_puts_moved_nodes_back_on_a_cylinder():
+    """Smoothing's projection on a curved face (Gauss-Newton steps from each node's
+    last parameters): points moved off a cylinder of radius 2 (along it and outwards)
+    come back onto it, within 1e-3 of their exact closest points (the radial ones)."""
+    gmsh = pytest.importorskip("gmsh")
+    from pipeseam.meshing._free_faces import _face_frame, _tracking
+
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("cylinder")
+        gmsh.model.occ.addCylinder(0, 0, 0, 0, 0, 10, 2.0)
+        gmsh.model.occ.synchronize()
+        (s,) = [t for _, t in gmsh.model.getEntities(2) if gmsh.model.getType(2, t) == "Cylinder"]
+        th = np.linspace(0.3, 5.5, 12)
+        z = np.linspace(1.0, 9.0, 12)
+        x0 = np.c_[2 * np.cos(th), 2 * np.sin(th), z]
+        _, project, planar = _face_frame(gmsh, s, x0, 0.5)
+        assert not planar
+        along = _tracking(project, x0)
+        tangent = np.c_[-np.sin(th), np.cos(th), np.zeros_like(th)]
+        moved = x0 + 0.25 * tangent + 0.05 * x0 / 2 + [0.0, 0.0, 0.1]
+        got = along.many(np.arange(len(x0)), moved)
+        exact = np.c_[2 * moved[:, :2] / np.linalg.norm(moved[:, :2], axis=1)[:, None],
+                      moved[:, 2]]
+        assert np.linalg.norm(got[:, :2], axis=1) == pytest.approx(2.0, abs=1e-9)
+        assert np.abs(got - exact).max() < 1e-3
+        one = along(3, got[3] + 0.1 * tangent[3])  # one node at a time, from where it is
+        assert np.linalg.norm(one[:2]) == pytest.approx(2.0, abs=1e-9)
+    finally:
+        gmsh.finalize()
+
+
+def test_surface_uv_gives_the_nodes_parameters_on_a_meshed_torus():
+    """The parameters of a meshed torus's nodes (what the free faces' rewrite stores
+    and their normals are taken at) put the surface back at the nodes, to rounding."""
+    gmsh = pytest.importorskip("gmsh")
+    from pipeseam.meshing._free_faces import surface_uv
+
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("torus")
+        gmsh.model.occ.addTorus(0, 0, 0, 5.0, 1.5)
+        gmsh.model.occ.synchronize()
+        gmsh.option.setNumber("Mesh.MeshSizeMax", 0.6)
+        gmsh.model.mesh.generate(2)
+        (s,) = [t for _, t in gmsh.model.getEntities(2)]
+        _, xs, _ = gmsh.model.mesh.getNodes(2, s)
+        x = np.asarray(xs).reshape(-1, 3)
+        uv = surface_uv(gmsh, s, x, 0.15)
+        back = np.asarray(gmsh.model.getValue(2, s, uv.ravel().tolist())).reshape(-1, 3)
+        assert len(x) > 100 and np.abs(back - x).max() < 1e-9 * 6.5
+        r = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 5.0, x[:, 2])  # on the torus: tube 1.5
+        assert r == pytest.approx(1.5, abs=1e-9)
+    finally:
+        gmsh.finalize()

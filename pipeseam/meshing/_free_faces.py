@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
+__all__ = ["surface_uv", "ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "curve_end_at", "improve_faces", "repaired", "smoothed"]
 
@@ -644,7 +644,9 @@ def smoothed(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndar
         np.add.at(acc, edges[:, 1], y[edges[:, 0]])
         y = y.copy()
         y[rows] = acc[rows] / deg[rows, None]
-        if project is not None:
+        if project is not None and hasattr(project, "many"):
+            y[rows] = project.many(rows, y[rows])
+        elif project is not None:
             for r in rows:
                 y[r] = project(int(r), y[r])
         q = float(quad_quality(y, quads, normal).min())
@@ -831,6 +833,23 @@ def _put_back(gmsh, s: int, inner, types, etags, enodes) -> None:
         gmsh.model.mesh.addElementsByType(s, int(t), list(et), list(en))
 
 
+def surface_uv(gmsh, s: int, points, within: float) -> np.ndarray:
+    """Parameters (n, 2) on surface ``s`` of ``points`` (n, 3) on it or near it: gmsh's
+    closest point's, where that lies within ``within`` of the point, else gmsh's
+    ``getParametrization`` (in a meshed model that one is slow by far on OCC cones,
+    tori and planes, and can be tens of units off: measured on the pneumatic cylinder)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not len(pts):
+        return np.zeros((0, 2))
+    q, uv = gmsh.model.getClosestPoint(2, s, pts.ravel().tolist())
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    far = np.linalg.norm(np.asarray(q, dtype=float).reshape(-1, 3) - pts, axis=1) > within
+    if far.any():  # a far critical point of the search (a cone's other side)
+        uv[far] = np.asarray(gmsh.model.getParametrization(2, s, pts[far].ravel().tolist()),
+                             dtype=float).reshape(-1, 2)
+    return uv
+
+
 def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
     """``normal(points)`` and ``project(point, near=None)`` of surface ``s`` (a plane: one
     normal, no projection), and whether it is planar.  gmsh's closest-point search can
@@ -841,8 +860,8 @@ def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
     planar = gmsh.model.getType(2, s) == "Plane"
 
     def normal(points):
-        uv = gmsh.model.getParametrization(2, s, np.asarray(points).ravel().tolist())
-        return np.asarray(gmsh.model.getNormal(s, list(uv))).reshape(-1, 3)
+        uv = surface_uv(gmsh, s, points, 0.25 * h)
+        return np.asarray(gmsh.model.getNormal(s, uv.ravel().tolist())).reshape(-1, 3)
 
     def project(p, near=None):
         p = np.asarray(p, dtype=float)
@@ -852,6 +871,7 @@ def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
             return q if d <= 0.25 * h else p
         return q if d <= 1.001 * float(np.linalg.norm(p - near)) + 1e-9 * h else near
 
+    project.surface = (gmsh, s)
     if planar:
         n0 = normal(x0.mean(0)[None])[0]
 
@@ -864,7 +884,12 @@ def _face_frame(gmsh, s: int, x0: np.ndarray, h: float):
 
 def _tracking(project, x: np.ndarray):
     """``project(row, point)`` for :func:`smoothed`: each row's last position on the
-    surface (from ``x``) is the ``near`` of :func:`_face_frame`'s ``project``."""
+    surface (from ``x``) is the ``near`` of :func:`_face_frame`'s ``project``.  Where
+    ``project`` knows its surface's parametrisation (``project.surface``), a moved node
+    is put back by Gauss-Newton steps from its last parameters (:data:`NEWTON_STEPS`
+    evaluations of the surface, no closest-point search: that search is most of the
+    smoothing's time on a B-spline face), with the search where a step fails; the
+    ``many(rows, points)`` attribute does a whole pass in one evaluation per step."""
     last = np.array(x, dtype=float)
 
     def along(r: int, p: np.ndarray) -> np.ndarray:
@@ -872,7 +897,59 @@ def _tracking(project, x: np.ndarray):
         last[r] = q
         return q
 
-    return along
+    surface = getattr(project, "surface", None)
+    if surface is None:
+        return along
+    gmsh, s = surface
+    on, uv = gmsh.model.getClosestPoint(2, s, last.ravel().tolist())
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)  # (gmsh's getParametrization is
+    # slower by far on OCC faces)
+    lo, hi = (np.asarray(b, dtype=float) for b in gmsh.model.getParametrizationBounds(2, s))
+    tol = NEWTON_TOL * max(float(np.ptp(last, axis=0).max()) if len(last) else 0.0, 1e-300)
+
+    def many(rows: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        rows = np.asarray(rows, dtype=np.int64)
+        pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+        w = uv[rows].copy()
+        q = None
+        for _ in range(NEWTON_STEPS):
+            flat = w.ravel().tolist()
+            q = np.asarray(gmsh.model.getValue(2, s, flat), dtype=float).reshape(-1, 3)
+            d = np.asarray(gmsh.model.getDerivative(2, s, flat), dtype=float).reshape(-1, 2, 3)
+            g = np.einsum("nij,nkj->nik", d, d)  # J^T J per node
+            rhs = np.einsum("nij,nj->ni", d, pts - q)
+            det = g[:, 0, 0] * g[:, 1, 1] - g[:, 0, 1] * g[:, 1, 0]
+            ok = np.abs(det) > 1e-12 * np.maximum(g[:, 0, 0] * g[:, 1, 1], 1e-300)
+            step = np.zeros_like(w)
+            step[ok, 0] = (g[ok, 1, 1] * rhs[ok, 0] - g[ok, 0, 1] * rhs[ok, 1]) / det[ok]
+            step[ok, 1] = (g[ok, 0, 0] * rhs[ok, 1] - g[ok, 1, 0] * rhs[ok, 0]) / det[ok]
+            w = np.clip(w + step, lo, hi)
+        q = np.asarray(gmsh.model.getValue(2, s, w.ravel().tolist()), dtype=float).reshape(-1, 3)
+        moved = np.linalg.norm(pts - last[rows], axis=1)
+        off = np.linalg.norm(q - pts, axis=1)
+        bad = ~np.isfinite(off) | (off > 1.001 * moved + tol)
+        for k in np.flatnonzero(bad):  # the step did not land near: the search
+            r = rows[k]
+            cq, cuv = gmsh.model.getClosestPoint(2, s, list(map(float, pts[k])))
+            cq = np.asarray(cq, dtype=float)
+            if float(np.linalg.norm(cq - pts[k])) <= 1.001 * moved[k] + tol:
+                q[k], w[k] = cq, np.asarray(cuv, dtype=float)
+            else:  # a far critical point (_face_frame): stay
+                q[k], w[k] = last[r], uv[r]
+        last[rows], uv[rows] = q, w
+        return q
+
+    def along_newton(r: int, p: np.ndarray) -> np.ndarray:
+        return many(np.array([r]), np.asarray(p, dtype=float)[None])[0]
+
+    along_newton.many = many
+    return along_newton
+
+
+#: Gauss-Newton steps of :func:`_tracking` from a node's last parameters, and how far
+#: (times the nodes' extent) its point may lie off the moved point beyond the move
+#: itself (a node that barely moved lands within rounding of where it was).
+NEWTON_STEPS, NEWTON_TOL = 2, 1e-7
 
 
 def _curve_edges(gmsh, s: int, row: dict[int, int]) -> set[tuple[int, int]]:
@@ -894,7 +971,9 @@ def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray
     new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
                      + np.arange(len(x) - len(tags))].astype(np.int64)
     rows = np.flatnonzero(interior)
-    par = gmsh.model.getParametrization(2, s, x[rows].ravel().tolist())
+    edges = np.linalg.norm(x[quads] - x[np.roll(quads, 1, axis=1)], axis=2)
+    par = surface_uv(gmsh, s, x[rows], 0.25 * float(np.median(edges)) if edges.size else 0.0
+                     ).ravel().tolist()
     e_tags = list(etags)
     top = gmsh.model.mesh.getMaxElementTag()
     e_tags += list(range(top + 1, top + 1 + max(0, len(quads) - len(e_tags))))
@@ -904,73 +983,140 @@ def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray
                                       new_tags[quads].ravel().tolist())
 
 
-def quads_only(gmsh, faces: list[int], floor: float | None = None) -> dict[int, dict]:
+#: :func:`quads_only` smooths this many of a face's best-rated all-quad splits and
+#: keeps the best smoothed one.
+CANDIDATES = 3
+
+
+def quads_only(gmsh, faces: list[int], floor: float | None = None,
+               configs: dict[int, tuple[int, int]] | None = None) -> dict[int, dict]:
     """The triangles that gmsh's recombination left on ``faces`` made quads
     (:func:`pipeseam.meshing._all_quads.all_quads`: paired by short paths, the elements
     on the paths split), then the changed part smoothed (:func:`smoothed`; nodes on the
     faces' curves stay, so the mesh stays conforming).  The new mesh is kept where it has
     no inverted element and its minSICN is at least :data:`KEEP_OF_BEFORE` of the old
     one's, or at least ``floor`` (the worst element elsewhere in the model: a face all
-    quads then leaves the model's worst element as it was).  Returns surface ->
-    ``{"triangles", "min_sicn_before", "min_sicn_after", "kept"}`` (and ``"why"`` where
-    not kept) for the faces that had triangles."""
-    from pipeseam.meshing._all_quads import all_quads
-
-    out = {}
+    quads then leaves the model's worst element as it was).  With ``configs`` (surface
+    -> the :data:`ALTERNATIVES` entry it is meshed with), a face where that fails is
+    meshed with the other alternatives in turn and tried again (another mesh's
+    triangles may pair where these do not), the first that works kept; else it is
+    meshed with its own configuration again.  Returns surface -> ``{"triangles",
+    "min_sicn_before", "min_sicn_after", "kept"}`` (and ``"why"`` where not kept,
+    ``"algorithm"`` and ``"recombination"`` where another mesh was made all quads) for
+    the faces that had triangles."""
+    out: dict[int, dict] = {}
+    failed = []
     for s in faces:
-        types, etags, enodes = gmsh.model.mesh.getElements(2, s)
-        if _TRI not in list(types):
+        entry = _quads_only_face(gmsh, s, floor)
+        if entry is None:
             continue
-        before = score_face(gmsh, s)
-        elems = [np.asarray(en, dtype=np.int64).reshape(-1, 3 if t == _TRI else 4)
-                 for t, en in zip(types, enodes, strict=True) if t in (_TRI, _QUAD)]
-        if sum(len(e) for e in elems) != sum(len(e) for e in etags):
-            continue  # other element types: not ours to change
-        inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
-        tags = np.unique(np.concatenate([e.ravel() for e in elems]))
-        x0 = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags],
-                      dtype=float).reshape(-1, 3)
-        row = {int(n): i for i, n in enumerate(tags)}
-        rows = [np.searchsorted(tags, e) for e in elems]
-        elements = [list(map(int, r)) for rr in rows for r in rr]
-        n_tri = sum(len(e) for e in elements if len(e) == 3)
-        entry = {"triangles": int(n_tri // 3), "min_sicn_before": before.min_sicn,
-                 "min_sicn_after": before.min_sicn, "kept": False}
         out[s] = entry
-        h = float(np.median([np.linalg.norm(x0[e[0]] - x0[e[1]]) for e in elements]))
-        normal, project, planar = _face_frame(gmsh, s, x0, h)
-        fixed = _curve_edges(gmsh, s, row)
-        n_nodes, n0 = normal(x0), len(x0)
-
-        def score(y, q, n_nodes=n_nodes, n0=n0):
-            old = q < n0  # every quad keeps a node of the old mesh
-            nq = (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
-            return quad_quality(y, q, nq).min()
-
-        got = all_quads(x0, elements, fixed, score, keep=CANDIDATES)
-        if not got:
-            entry["why"] = "the triangles cannot be paired"
-            continue
-        inner_rows = np.isin(tags, np.asarray(inner, dtype=np.int64))
-        x2, q2, interior = max((_finished(x1, q1, changed, inner_rows, fixed, normal, project,
-                                          planar) for x1, q1, changed in got),
-                               key=lambda t: score(t[0], t[1]))
-        _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
-        after = score_face(gmsh, s)
-        if after.no_inverted and after.no_triangles and after.min_sicn >= max(
-                0.0, min(KEEP_OF_BEFORE * before.min_sicn,
-                         before.min_sicn if floor is None else floor)):
-            entry.update(min_sicn_after=after.min_sicn, kept=True)
-            continue
-        entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"
-                        + ("" if after.no_inverted else ", inverted elements"))
-        _put_back(gmsh, s, (inner, inner_x, inner_p), types, etags, enodes)
+        if not entry["kept"] and configs is not None and s in configs:
+            failed.append(s)
+    if failed:
+        _other_meshes(gmsh, failed, out, configs, floor)
     return out
 
 
-#: :func:`quads_only` smooths this many of a face's best-rated all-quad splits and
-#: keeps the best smoothed one.
-CANDIDATES = 3
+def _other_meshes(gmsh, failed: list[int], out: dict[int, dict],
+                  configs: dict[int, tuple[int, int]], floor: float | None) -> None:
+    """:func:`quads_only`'s second chance: the ``failed`` faces meshed with each other
+    alternative (all of them at once: a single face's meshing costs about as much as
+    many), the all-quad fill tried on each, the faces it works on left so; the rest
+    meshed with their own configuration again at the end."""
+    scale = _model_scale(gmsh)
+    apex = {s for s in failed if has_apex(gmsh, s, scale)}
+    curves = sorted({c for s in failed for c in curve_uses(gmsh, s)})
+    left = list(failed)
+    done: list[int] = []
+    for config in ALTERNATIVES:
+        todo = [s for s in left if config != configs[s]
+                and (s not in apex or config == (APEX_ALGORITHM, configs[s][1]))]
+        if not todo:
+            continue
+        was = _curve_counts(gmsh, curves)
+        if not _try(gmsh, todo, config, {}):
+            continue
+        changed = [c for c, n in _curve_counts(gmsh, curves).items() if n != was[c]]
+        if changed:  # gmsh re-meshed curves: not this configuration
+            _restore(gmsh, changed, todo, {s: configs[s] for s in todo}, {})
+            continue
+        for s in todo:
+            again = _quads_only_face(gmsh, s, floor, out[s]["min_sicn_before"], 1)
+            if again is not None and again["kept"]:
+                out[s].update(again, triangles=out[s]["triangles"], algorithm=config[0],
+                              recombination=config[1])
+                out[s].pop("why", None)
+                left.remove(s)
+                done.append(s)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for s in left:
+        groups.setdefault(configs[s], []).append(s)
+    for config, ss in groups.items():
+        _try(gmsh, ss, config, {})
+    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", ALTERNATIVES[0][1])
+    for s in done:  # a neighbour's restore can have meshed one of them again
+        if not score_face(gmsh, s).no_triangles:  # pragma: no cover - rare
+            out[s].update(kept=False, why="meshed again after its all-quad fill")
+
+
+def _quads_only_face(gmsh, s: int, floor: float | None, reference: float | None = None,
+                     candidates: int = CANDIDATES) -> dict | None:
+    """:func:`quads_only` on surface ``s`` as it is meshed now (None: no triangles, or
+    elements not ours); ``reference``: the minSICN that the 0.5 rule refers to (the
+    face's first mesh), if not this mesh's; ``candidates``: how many splits are
+    smoothed."""
+    from pipeseam.meshing._all_quads import all_quads
+
+    types, etags, enodes = gmsh.model.mesh.getElements(2, s)
+    if _TRI not in list(types):
+        return None
+    before = score_face(gmsh, s)
+    ref = before.min_sicn if reference is None else reference
+    elems = [np.asarray(en, dtype=np.int64).reshape(-1, 3 if t == _TRI else 4)
+             for t, en in zip(types, enodes, strict=True) if t in (_TRI, _QUAD)]
+    if sum(len(e) for e in elems) != sum(len(e) for e in etags):
+        return None  # other element types: not ours to change
+    inner, inner_x, inner_p = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
+    tags = np.unique(np.concatenate([e.ravel() for e in elems]))
+    x0 = np.array([gmsh.model.mesh.getNode(int(n))[0] for n in tags],
+                  dtype=float).reshape(-1, 3)
+    row = {int(n): i for i, n in enumerate(tags)}
+    rows = [np.searchsorted(tags, e) for e in elems]
+    elements = [list(map(int, r)) for rr in rows for r in rr]
+    n_tri = sum(len(e) for e in elements if len(e) == 3)
+    entry = {"triangles": int(n_tri // 3), "min_sicn_before": before.min_sicn,
+             "min_sicn_after": before.min_sicn, "kept": False}
+    h = float(np.median([np.linalg.norm(x0[e[0]] - x0[e[1]]) for e in elements]))
+    normal, project, planar = _face_frame(gmsh, s, x0, h)
+    fixed = _curve_edges(gmsh, s, row)
+    n_nodes, n0 = normal(x0), len(x0)
+
+    def score(y, q, n_nodes=n_nodes, n0=n0):
+        old = q < n0  # every quad keeps a node of the old mesh
+        nq = (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
+        return quad_quality(y, q, nq).min()
+
+    got = all_quads(x0, elements, fixed, score, keep=candidates)
+    if candidates == 1 and got is not None:
+        got = [got]
+    if not got:
+        entry["why"] = "the triangles cannot be paired"
+        return entry
+    inner_rows = np.isin(tags, np.asarray(inner, dtype=np.int64))
+    x2, q2, interior = max((_finished(x1, q1, changed, inner_rows, fixed, normal, project,
+                                      planar) for x1, q1, changed in got),
+                           key=lambda t: score(t[0], t[1]))
+    _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
+    after = score_face(gmsh, s)
+    if after.no_inverted and after.no_triangles and after.min_sicn >= max(
+            0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor)):
+        entry.update(min_sicn_after=after.min_sicn, kept=True)
+        return entry
+    entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"
+                    + ("" if after.no_inverted else ", inverted elements"))
+    _put_back(gmsh, s, (inner, inner_x, inner_p), types, etags, enodes)
+    return entry
 
 
 def _finished(x1: np.ndarray, q1: np.ndarray, changed: np.ndarray, inner_rows: np.ndarray,

@@ -303,10 +303,13 @@ def _parameter_directions(gmsh, s: int, nodes: np.ndarray, quads: np.ndarray) ->
     if not len(edges):
         z = np.zeros((0, 3))
         return {"edges": edges.reshape(-1, 2), "du": z, "dv": z, "normal": z}
+    from pipeseam.meshing._free_faces import surface_uv
+
     mid = 0.5 * (nodes[edges[:, 0]] + nodes[edges[:, 1]])
-    uv = np.asarray(gmsh.model.getParametrization(2, s, mid.ravel().tolist()))
-    d = np.asarray(gmsh.model.getDerivative(2, s, uv.tolist())).reshape(-1, 6)
-    n = np.asarray(gmsh.model.getNormal(s, uv.tolist())).reshape(-1, 3)
+    length = np.linalg.norm(nodes[edges[:, 0]] - nodes[edges[:, 1]], axis=1)
+    uv = surface_uv(gmsh, s, mid, 0.25 * float(np.median(length))).ravel().tolist()
+    d = np.asarray(gmsh.model.getDerivative(2, s, uv)).reshape(-1, 6)
+    n = np.asarray(gmsh.model.getNormal(s, uv)).reshape(-1, 3)
     return {"edges": edges, "du": d[:, :3], "dv": d[:, 3:], "normal": n}
 
 
@@ -780,7 +783,10 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     if structured and st.remesh and not st.volume:  # free faces all quads, mended, smoothed
         from pipeseam.meshing._free_faces import improve_faces, quads_only
 
-        quadded = quads_only(gmsh, free, min(score_face(gmsh, t).min_sicn for t in tags))
+        configs = {t: (remeshed[t]["algorithm"], remeshed[t]["recombination"])
+                   if t in remeshed else ALTERNATIVES[0] for t in free if t not in free_quads}
+        quadded = quads_only(gmsh, free, min(score_face(gmsh, t).min_sicn for t in tags),
+                             {t: c for t, c in configs.items() if c[0] != 0})
         improve_faces(gmsh, free)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()

@@ -395,6 +395,22 @@ def _try(gmsh, faces: list[int], config: tuple[int, int], quads: dict) -> bool:
     return all(ok)
 
 
+def _try_keeping_curves(gmsh, faces: list[int], config: tuple[int, int], quads: dict,
+                        curves: list[int], back: dict) -> bool:
+    """:func:`_try`; where gmsh re-meshed some of ``curves`` doing so, those curves and
+    their faces are meshed again (``faces`` with their configurations ``back``,
+    :func:`_restore`) and the answer is False."""
+    was = _curve_counts(gmsh, curves)
+    if not _try(gmsh, faces, config, quads):
+        return False
+    now = _curve_counts(gmsh, curves)
+    changed = [c for c in curves if now[c] != was[c]]
+    if changed:  # gmsh re-meshed curves: that config is not kept for these faces
+        _restore(gmsh, changed, faces, back, quads)
+        return False
+    return True
+
+
 def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
                      first: tuple[int, int] = ALTERNATIVES[0],
                      blossom_only: set[int] | frozenset = frozenset(),
@@ -442,13 +458,8 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
             continue
         for s in todo:
             tried[s] += 1
-        was = _curve_counts(gmsh, curves)
-        if not _try(gmsh, todo, config, quads):
-            continue
-        now = _curve_counts(gmsh, curves)
-        changed = [c for c in curves if now[c] != was[c]]
-        if changed:  # gmsh re-meshed curves: that config is not kept for these faces
-            _restore(gmsh, changed, todo, {s: best[s][1] for s in todo}, quads)
+        if not _try_keeping_curves(gmsh, todo, config, quads, curves,
+                                   {s: best[s][1] for s in todo}):
             continue
         for s in todo:
             sc = score_face(gmsh, s)
@@ -1034,12 +1045,8 @@ def _other_meshes(gmsh, failed: list[int], out: dict[int, dict],
                 and (s not in apex or config == (APEX_ALGORITHM, configs[s][1]))]
         if not todo:
             continue
-        was = _curve_counts(gmsh, curves)
-        if not _try(gmsh, todo, config, {}):
-            continue
-        changed = [c for c, n in _curve_counts(gmsh, curves).items() if n != was[c]]
-        if changed:  # gmsh re-meshed curves: not this configuration
-            _restore(gmsh, changed, todo, {s: configs[s] for s in todo}, {})
+        if not _try_keeping_curves(gmsh, todo, config, {}, curves,
+                                   {s: configs[s] for s in todo}):
             continue
         for s in todo:
             again = _quads_only_face(gmsh, s, floor, out[s]["min_sicn_before"], 1)

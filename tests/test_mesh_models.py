@@ -42,7 +42,7 @@ GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28
                   "occt_ec_exhaust": -0.44, "trimesh_featuretype": 0.13}
 #: The real models that keep a few triangles (small faces where an all-quad fill would
 #: invert an element), with gmsh alone's minSICN min and our share of quads at least.
-WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.98), "fcl_racor_fitting": (-0.07, 0.99)}
+WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.995), "fcl_racor_fitting": (-0.07, 0.99)}
 
 
 def _elements(res, pred=lambda s: True) -> tuple[int, int, np.ndarray]:

@@ -35,6 +35,7 @@ than necessary:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -121,6 +122,53 @@ def _start_count(gmsh, c: int, size: float) -> int:
     return max(n, 3) if len(ends) < 2 else n  # a closed curve: at least a triangle
 
 
+#: A free face's curve that comes within a gap ``g`` of another curve of the face (one
+#: it does not touch) gets elements about ``g`` long, at least the size divided by
+#: this: a quad across a gap far narrower than its length is flat (a hole near a
+#: plate's edge, elements five times longer than the web: minSICN 0.18).
+MAX_REFINE = 4
+
+#: Points sampled on a curve per element of the size, to measure the gaps.
+_GAP_SAMPLES = 8
+
+
+def _curve_points(gmsh, c: int, size: float) -> np.ndarray:
+    """Points along curve ``c``, about ``size / _GAP_SAMPLES`` apart (by parameter)."""
+    n = int(min(2000, max(5, math.ceil(_GAP_SAMPLES * gmsh.model.occ.getMass(1, c) / size)
+                                + 1)))
+    lo, hi = gmsh.model.getParametrizationBounds(1, c)
+    t = np.linspace(lo[0], hi[0], n)
+    return np.asarray(gmsh.model.getValue(1, c, t), dtype=float).reshape(-1, 3)
+
+
+def gap_sizes(gmsh, uses: dict[int, dict[int, int]], size: float) -> dict[int, float]:
+    """Curve -> the element length it is given (below ``size``) where it comes within
+    less than ``size`` of another curve of a planar face of ``uses`` (surface -> its
+    curves) that shares no end point with it: the gap, not below ``size /``
+    :data:`MAX_REFINE`.  Curved faces are left out: finer curves on the racor's thin
+    thread flanks left 5.5 % of its elements triangles (0.5 % without), and made gmsh
+    crash on the pneumatic cylinder's cone patches."""
+    from scipy.spatial import cKDTree
+
+    uses = {s: u for s, u in uses.items() if gmsh.model.getType(2, s) == "Plane"}
+    curves = sorted({c for u in uses.values() for c in u if not degenerate(gmsh, c, size)})
+    pts = {c: _curve_points(gmsh, c, size) for c in curves}
+    ends = {c: {abs(t) for _, t in gmsh.model.getBoundary([(1, c)], oriented=False)}
+            for c in curves}
+    out: dict[int, float] = {}
+    for u in uses.values():
+        cs = [c for c in u if c in pts]
+        for c in cs:
+            others = [o for o in cs if o != c and not ends[o] & ends[c]]
+            if not others:
+                continue
+            d, _ = cKDTree(np.vstack([pts[o] for o in others])).query(pts[c])
+            g = max(float(d.min()), size / MAX_REFINE)
+            if g < size:
+                out[c] = min(out.get(c, size), g)
+    return out
+
+
 def _spanning_order(adj: dict, roots: list) -> tuple[list, dict]:
     """BFS order over every node of ``adj`` and each node's (parent, curve)."""
     order, parent, seen = [], {}, set()
@@ -176,7 +224,8 @@ def _at_least_four(gmsh, uses: dict, counts: dict[int, int], fixed: dict[int, in
 
 
 def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: float,
-                         groups: list[list[int]] | None = None
+                         groups: list[list[int]] | None = None,
+                         local: dict[int, float] | None = None
                          ) -> tuple[dict[int, int], dict[int, int], list[int]]:
     """Element counts for the curves of ``faces`` not in ``fixed``, such that every face
     has an even number of boundary edges where the curves allow it.
@@ -193,6 +242,9 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
     groups : list of list of int, optional
         Groups of fixed curves that may be raised by one together (a class of opposite
         sides of transfinite patches); used where no free curve can fix a face.
+    local : dict, optional
+        Curve -> its element size where it runs near another curve of its face
+        (:func:`gap_sizes` of ``faces``, computed when not given).
 
     Returns
     -------
@@ -208,10 +260,12 @@ def even_boundary_counts(gmsh, faces: list[int], fixed: dict[int, int], size: fl
                 if not degenerate(gmsh, c, size)}  # a cone's apex has no mesh edge
             for s in faces}
     counts: dict[int, int] = {}
+    if local is None:
+        local = gap_sizes(gmsh, uses, size)
     for u in uses.values():
         for c in u:
             if c not in fixed and c not in counts:
-                counts[c] = _start_count(gmsh, c, size)
+                counts[c] = _start_count(gmsh, c, local.get(c, size))
     _at_least_four(gmsh, uses, counts, fixed)
     every = {**counts, **fixed}
     parity = {s: sum(k * every.get(c, 0) for c, k in u.items()) % 2 for s, u in uses.items()}

@@ -39,8 +39,10 @@ from pipeseam.meshing._blocks import block_sides, grade_spokes
 from pipeseam.meshing._free_faces import (
     ALTERNATIVES,
     APEX_ALGORITHM,
+    curve_uses,
     even_boundary_counts,
     four_sided,
+    gap_sizes,
     has_apex,
     refined_curves,
     remesh_bad_faces,
@@ -599,29 +601,67 @@ def _local_sizes(sides: dict, lengths: dict, inp_of: dict[int, int], before: dic
 
 
 def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int, int],
-                      st: _Settings, ring: dict | None = None
+                      st: _Settings, ring: dict | None = None,
+                      gaps: dict[int, float] | None = None
                       ) -> tuple[dict[int, int], list[dict], dict]:
     """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
     transfinite too and the unseamed annuli ``ring`` given equal loops, else (no
-    solution) without them; also the quads kept."""
+    solution) without them; also the quads kept.  ``gaps``: curve -> a smaller element
+    size where it runs near another curve of a face (:func:`gap_sizes`)."""
     extra = {**(ring or {}), **quads}
     if extra:
-        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra)
+        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra, gaps)
         if counts:
             return counts, raised, quads
-    counts, raised = _solve_patch_counts(sides, lengths, inp_of, st)
+    counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, None, gaps)
     return counts, raised, {}
 
 
+def _narrowed(gmsh, faces: list[int], gaps: dict[int, float], h: float) -> dict[int, float]:
+    """Planar surface -> the least element size among its curves that ``gaps`` (the
+    :func:`gap_sizes` in use) gives more elements than the size would."""
+    finer = {c for c, g in gaps.items()
+             if round(gmsh.model.occ.getMass(1, c) / g) > round(gmsh.model.occ.getMass(1, c) / h)}
+    out: dict[int, float] = {}
+    for t in faces:
+        got = [gaps[c] for c in curve_uses(gmsh, t) if c in finer]
+        if got and gmsh.model.getType(2, t) == "Plane":
+            out[t] = min(got)
+    return out
+
+
+def _off_pipes(gaps: dict[int, float], pipes: list, quads: list) -> dict[int, float]:
+    """``gaps`` without the curves whose counts reach a pipe patch through opposite sides
+    of transfinite faces (a tube's end annulus, thinner than the size: finer round it, the
+    pipe's quads would be long and thin instead)."""
+    parent: dict[int, int] = {}
+
+    def find(c: int) -> int:
+        while parent.setdefault(c, c) != c:
+            parent[c] = parent[parent[c]]
+            c = parent[c]
+        return c
+
+    for p in pipes + quads:
+        for a, b in ((0, 2), (1, 3)):
+            for c in p.sides[a] + p.sides[b]:
+                parent[find(c)] = find(p.sides[a][0])
+    on_pipes = {find(c) for p in pipes for side in p.sides for c in side}
+    return {c: g for c, g in gaps.items() if c not in parent or find(c) not in on_pipes}
+
+
 def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings,
-                        quads: dict | None = None) -> tuple[dict[int, int], list[dict]]:
+                        quads: dict | None = None, gaps: dict[int, float] | None = None
+                        ) -> tuple[dict[int, int], list[dict]]:
     """Node counts of the pipe patches' curves (and of the four-sided faces ``quads``),
-    at least ``st.min_around`` around each pipe face; also the faces whose count around
-    was raised (``{"index", "from", "to"}``).
+    at least ``st.min_around`` around each pipe face, the curves of ``gaps`` at their
+    sizes there; also the faces whose count around was raised (``{"index", "from",
+    "to"}``).
     """
     args = (list(sides.values()) + list((quads or {}).values()), lengths, st.size,
             st.min_elements, st.rule)
-    counts = solve_counts(*args) or {}
+    gaps = _off_pipes(gaps or {}, list(sides.values()), list((quads or {}).values()))
+    counts = solve_counts(*args, local_size=gaps) or {}
     if not counts:
         return {}, []
     before = _around(sides, counts, inp_of)
@@ -629,8 +669,10 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
         return counts, []
     per_face = {i: sum(inp_of[t] == i for t in sides) for i in before}
     least = {t: -(-st.min_around // per_face[inp_of[t]]) for t in sides}
-    counts = solve_counts(*args, min_loop=least,
-                          local_size=_local_sizes(sides, lengths, inp_of, before, st)) or {}
+    local = _local_sizes(sides, lengths, inp_of, before, st)
+    for c, g in gaps.items():
+        local[c] = min(local.get(c, g), g)
+    counts = solve_counts(*args, min_loop=least, local_size=local) or {}
     after = _around(sides, counts, inp_of) if counts else {}
     raised = [{"index": i, "from": n, "to": after[i]} for i, n in sorted(before.items())
               if n < st.min_around and i in after]
@@ -707,6 +749,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
     around: dict[int, int] = {}
     odd: list[int] = []
     free_quads: dict = {}
+    narrow: dict[int, float] = {}
     if structured:
         gmsh.option.setNumber("Mesh.Algorithm", ALTERNATIVES[0][0])
         gmsh.option.setNumber("Mesh.RecombinationAlgorithm", ALTERNATIVES[0][1])
@@ -722,8 +765,9 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         lengths = {c: gmsh.model.occ.getMass(1, c)
                    for ps in [*sides.values(), *free_quads.values(), *ring.values()]
                    for side in ps.sides for c in side}
+        gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others}, h)
         counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
-                                                       st, ring)
+                                                       st, ring, gaps)
         if not counts:
             sides = {}
         patches = [t for t in patches if t in sides]
@@ -731,11 +775,14 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         groups = raisable_classes([*sides.values(), *free_quads.values()],
                                   lengths) if counts else []
         free_counts, bumped, odd = even_boundary_counts(
-            gmsh, [t for t in free if t not in free_quads], counts, h, groups)
+            gmsh, [t for t in free if t not in free_quads], counts, h, groups, gaps)
         counts.update(bumped)
         around = _around(sides, counts, inp_of)
         for c, n in {**free_counts, **counts}.items():
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        used = {**{c: g for c, g in gaps.items() if c in free_counts},
+                **_off_pipes(gaps, list(sides.values()), [*free_quads.values(), *ring.values()])}
+        narrow = _narrowed(gmsh, others, used, h)
         grade_spokes(gmsh, {t: sides[t] for t in patches if face_of[t] in st.blocks}, counts,
                      st.spokes, 1e-3 * h)
         for t in patches:
@@ -763,6 +810,7 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                                  inp_of, cuts, h)
     remeshed: dict[int, dict] = {}
     unstructured: list[int] = []
+    narrow_faces = sorted({inp[face_of[t]] for t in narrow})
     if structured and st.remesh:
         was = {t: score_face(gmsh, t) for t in patches}
         poor = [t for t in patches if not was[t].no_inverted or was[t].min_sicn < POOR_PATCH]
@@ -853,6 +901,14 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
             f"had inverted elements or minSICN below {POOR_PATCH}, and the unstructured mesh "
             f"is better (by {PATCH_MARGIN} at least where nothing was inverted)")
     report["free_faces"]["pipe_faces_unstructured"] = unstructured
+    report["free_faces"]["narrow_gaps"] = narrow_faces
+    if narrow_faces:
+        least = min(narrow.values())
+        report["notes"].append(
+            f"planar face(s) {narrow_faces} have curves within less than the size of "
+            f"another of their curves: those curves meshed finer (elements down to "
+            f"{least:.3g}; the size is {h:.3g}), so that the quads across the gap are not "
+            "flat (report['free_faces']['narrow_gaps'])")
     if st.structured and not any(r == "pipe" for r in role):
         report["notes"].append("no pipe faces: every face meshed as a free face (no seams, "
                                "no structured pipe patches)")

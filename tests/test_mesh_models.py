@@ -5,8 +5,9 @@ What is asserted, measured on the mesh itself (element types and gmsh's minSICN)
   are all quads with no inverted element, and on the fixtures no face is below what
   gmsh alone (``Mesh.Algorithm = 11``, ``RecombineAll``, unseamed) gives it at the same
   size;
-- on real models (``tests/data/real``) at bounding-box diagonal / 60: all quads, no
-  inverted element, minSICN min at least gmsh alone's on the same model and size.
+- on real models (``tests/data/real``) at bounding-box diagonal / 60 and at the default
+  size (diagonal / 40): all quads, no inverted element, minSICN min at least gmsh
+  alone's on the same model and size.
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ _FIXTURE_NAMES = ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline"
 GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28,
                   "fcl_key_ring_18_9mm": 0.57, "fcl_pvc_elbow90_32mm": -0.70,
                   "occt_ec_exhaust": -0.44, "trimesh_featuretype": 0.13}
+#: The same at the default size (diagonal / 40, ``bench_mesh.py --set real
+#: --size-factor 1.5``), for the real models that are all quads there.
+GMSH_ALONE_MIN_DEFAULT = {"fcl_dn15_fig130": 0.06, "fcl_hvac_round_bend_reduction": -0.59,
+                          "fcl_key_ring_18_9mm": -0.54, "fcl_pvc_elbow90_32mm": -0.62,
+                          "occt_ec_exhaust": -0.42, "trimesh_featuretype": 0.21}
 #: The real models that keep a few triangles (small faces where an all-quad fill would
 #: invert an element), with gmsh alone's minSICN min and our share of quads at least.
 WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.995), "fcl_racor_fitting": (-0.07, 0.99)}
@@ -142,6 +148,18 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     # key ring's wire has 8 elements round it: chords 2.5 % shorter than the circle
     rel = {"occt_ec_exhaust": 0.025, "fcl_key_ring_18_9mm": 0.03}.get(name, 0.01)
     assert _area(res) == pytest.approx(float(np.sum(_face_props(res.shape)[1])), rel=rel)
+
+
+@pytest.mark.xdist_group("real_models")
+@pytest.mark.parametrize("name", sorted(GMSH_ALONE_MIN_DEFAULT))
+def test_real_model_at_the_default_size_all_quads_and_no_worse_than_gmsh_alone(name):
+    # the feature part was below gmsh alone here (0.18 against 0.21: a quad across the
+    # web between a hole and its plate's edge) until narrow webs were meshed finer
+    res = mesh(read_shape(DATA / f"{name}.step"))
+    nq, nt, q = _elements(res)
+    assert nt == 0 and nq > 0 and q.min() > 0, (name, nt, q.min())
+    assert q.min() >= GMSH_ALONE_MIN_DEFAULT[name], (name, q.min())
+    assert res.report["conforming"]
 
 
 @pytest.mark.xdist_group("real_models")

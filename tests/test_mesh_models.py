@@ -362,3 +362,39 @@ def test_foreign_style_variants_all_quads(name, kind):
                      "seam's vertex) in a side of two curves: one element on it, a sliver "
                      "column (minSICN 0.12)")
     assert pipe_min >= 0.5
+
+
+def test_patch_smoothing_keeps_the_elements_and_lifts_the_worst_quad():
+    """``improve_faces(mend=False)`` (poor pipe patches): a transfinite 6 x 6 square
+    with one interior node pushed off keeps every element as it was (still structured)
+    and its worst quad rises; the boundary nodes stay."""
+    import gmsh
+
+    from pipeseam.meshing._free_faces import improve_faces, score_face
+
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("square")
+        s = gmsh.model.occ.addRectangle(0, 0, 0, 1.0, 1.0)
+        gmsh.model.occ.synchronize()
+        for _, c in gmsh.model.getBoundary([(2, s)], oriented=False):
+            gmsh.model.mesh.setTransfiniteCurve(abs(c), 7)
+        gmsh.model.mesh.setTransfiniteSurface(s)
+        gmsh.model.mesh.setRecombine(2, s)
+        gmsh.model.mesh.generate(2)
+        inner, xs, uv = gmsh.model.mesh.getNodes(2, s, returnParametricCoord=True)
+        k = int(np.argmin(np.linalg.norm(np.asarray(xs).reshape(-1, 3)[:, :2] - 0.5, axis=1)))
+        p = np.asarray(xs).reshape(-1, 3)[k] + (0.07, 0.06, 0.0)
+        gmsh.model.mesh.setNode(int(inner[k]), p.tolist(), p[:2].tolist())
+        _, _, before_el = gmsh.model.mesh.getElements(2, s)
+        _, bx, _ = gmsh.model.mesh.getNodes(1, -1, includeBoundary=True)
+        before = score_face(gmsh, s).min_sicn
+        got = improve_faces(gmsh, [s], mend=False)
+        _, _, after_el = gmsh.model.mesh.getElements(2, s)
+        _, bx2, _ = gmsh.model.mesh.getNodes(1, -1, includeBoundary=True)
+        assert before < 0.6 and s in got and got[s][1] > before + 0.2
+        assert np.array_equal(np.asarray(before_el[0]), np.asarray(after_el[0]))
+        assert np.array_equal(np.asarray(bx), np.asarray(bx2))
+    finally:
+        gmsh.finalize()

@@ -846,9 +846,10 @@ def face_quads(gmsh, surfaces: list[int]) -> tuple[np.ndarray, np.ndarray, np.nd
     return tags, qi.reshape(-1, 4), x.reshape(-1, 3)
 
 
-def improve_faces(gmsh, faces: list[int], curved: bool = True
+def improve_faces(gmsh, faces: list[int], curved: bool = True, mend: bool = True
                   ) -> dict[int, tuple[float, float]]:
-    """Mend and smooth the meshes of ``faces`` (all quads): :func:`repaired`, then
+    """Mend and smooth the meshes of ``faces`` (all quads): :func:`repaired` (not with
+    ``mend`` False: the elements stay as they are, e.g. a structured patch's), then
     :func:`smoothed` (the interior nodes move, the nodes on the face's curves stay, so
     the mesh stays conforming and the other faces are untouched); the new mesh is kept
     only where gmsh's minSICN of the face grows and nothing is inverted.  Planar faces
@@ -869,7 +870,7 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True
         h = float(np.median(np.linalg.norm(x0[qi] - x0[np.roll(qi, 1, axis=1)], axis=2)))
         normal, project, planar = _face_frame(gmsh, s, x0, h)
         on_curves = _curve_edges(gmsh, s, {int(n): i for i, n in enumerate(tags)})
-        x1, q1 = repaired(x0, qi, normal, project, fixed_edges=on_curves)
+        x1, q1 = repaired(x0, qi, normal, project, fixed_edges=on_curves) if mend else (x0, qi)
         interior = np.r_[np.isin(tags, np.asarray(inner[0], dtype=np.int64)),
                          np.ones(len(x1) - len(x0), dtype=bool)]
         free = interior & _near_worst(q1, quad_quality(x1, q1, normal(x1[q1].mean(1))),

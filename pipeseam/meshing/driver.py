@@ -63,6 +63,10 @@ FORMATS = (".msh", ".vtk", ".inp", ".unv", ".bdf", ".mesh")
 POOR_PATCH = 0.3
 #: ... and keeps the unstructured mesh only if its minSICN is at least this much higher.
 PATCH_MARGIN = 0.1
+#: Pipe patches whose minSICN is below this (a tee's saddle loop skews its transfinite
+#: grid) have their interior nodes near the worst quads smoothed, the elements kept:
+#: still structured, no irregular node (DN15's tee branch: 0.26 -> 0.29).
+SMOOTH_PATCH_BELOW = 0.5
 
 #: Fewest elements around a seamed pipe face unless asked otherwise (``min_around``).
 DEFAULT_MIN_AROUND = 8
@@ -836,6 +840,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         quadded = quads_only(gmsh, free, min(score_face(gmsh, t).min_sicn for t in tags),
                              {t: c for t, c in configs.items() if c[0] != 0})
         improve_faces(gmsh, free)
+        improve_faces(gmsh, [t for t in patches
+                             if score_face(gmsh, t).min_sicn < SMOOTH_PATCH_BELOW], mend=False)
 
     ntags, coords, _ = gmsh.model.mesh.getNodes()
     ntags = np.asarray(ntags, dtype=np.int64)

@@ -994,14 +994,15 @@ def _tracking(project, x: np.ndarray):
         moved = np.linalg.norm(pts - last[rows], axis=1)
         off = np.linalg.norm(q - pts, axis=1)
         bad = ~np.isfinite(off) | (off > 1.001 * moved + tol)
-        for k in np.flatnonzero(bad):  # the step did not land near: the search
-            r = rows[k]
-            cq, cuv = gmsh.model.getClosestPoint(2, s, list(map(float, pts[k])))
-            cq = np.asarray(cq, dtype=float)
-            if float(np.linalg.norm(cq - pts[k])) <= 1.001 * moved[k] + tol:
-                q[k], w[k] = cq, np.asarray(cuv, dtype=float)
-            else:  # a far critical point (_face_frame): stay
-                q[k], w[k] = last[r], uv[r]
+        ks = np.flatnonzero(bad)  # the step did not land near: the search, in one call
+        if len(ks):
+            cq, cuv = gmsh.model.getClosestPoint(2, s, pts[ks].ravel().tolist())
+            cq = np.asarray(cq, dtype=float).reshape(-1, 3)
+            cuv = np.asarray(cuv, dtype=float).reshape(-1, 2)
+            near = np.linalg.norm(cq - pts[ks], axis=1) <= 1.001 * moved[ks] + tol
+            q[ks], w[ks] = cq, cuv
+            far = ks[~near]  # a far critical point (_face_frame): stay
+            q[far], w[far] = last[rows[far]], uv[rows[far]]
         last[rows], uv[rows] = q, w
         return q
 

@@ -640,6 +640,22 @@ _DIRS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [1, -1], [-1, 1], [-
                  dtype=float)
 
 
+#: :data:`_DIRS` after a step of none (the node where it is).
+_STAY_DIRS = np.vstack([np.zeros((1, 2)), _DIRS])
+
+
+def _tangents(nrm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors orthogonal to ``nrm`` and to each other (cross products in
+    Python floats: ``np.cross`` on one vector costs more than the arithmetic)."""
+    nx, ny, nz = (float(v) for v in nrm / np.linalg.norm(nrm))
+    e = (0.0, nz, -ny)  # nrm x (1, 0, 0)
+    if e[1] * e[1] + e[2] * e[2] < 0.25:
+        e = (-nz, 0.0, nx)  # nrm x (0, 1, 0)
+    e1 = np.array(e) / math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    a, b, c = e1
+    return e1, np.array([ny * c - nz * b, nz * a - nx * c, nx * b - ny * a])
+
+
 def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarray,
            passes: int, project=None) -> np.ndarray:
     """Node by node, move each free node of the worst quads a small step (one of eight
@@ -660,22 +676,16 @@ def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarra
         for n in np.flatnonzero(free & low):
             ks = at[int(n)]
             qs, ns = quads[ks], nq[ks]
-            nrm = ns.mean(0)
-            nrm /= np.linalg.norm(nrm)
-            e1 = np.cross(nrm, [1.0, 0.0, 0.0])
-            if np.linalg.norm(e1) < 0.5:
-                e1 = np.cross(nrm, [0.0, 1.0, 0.0])
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(nrm, e1)
+            e1, e2 = _tangents(ns.mean(0))
             p = x[qs]
             others = p[qs != n]
             h = float(np.min(np.linalg.norm(others - x[n], axis=1)))
-            cand = x[n] + 0.05 * h * (_DIRS[:, :1] * e1 + _DIRS[:, 1:] * e2)
-            here = float(_corner_quality(p, ns).min())
+            cand = x[n] + 0.05 * h * (_STAY_DIRS[:, :1] * e1 + _STAY_DIRS[:, 1:] * e2)
             trial = np.broadcast_to(p, (len(cand),) + p.shape).copy()
             trial[:, qs == n] = cand[:, None, :]
             qc = _corner_quality(trial, ns[None]).min(axis=1)
-            k = int(np.argmax(qc))
+            here = float(qc[0])  # the first candidate: the node where it is
+            k = 1 + int(np.argmax(qc[1:]))
             if qc[k] <= here + 1e-9:
                 continue
             old = x[n].copy()

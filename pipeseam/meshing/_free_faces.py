@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["surface_uv", "ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
+__all__ = ["surface_uv", "gap_sizes", "ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "curve_end_at", "improve_faces", "repaired", "smoothed"]
 

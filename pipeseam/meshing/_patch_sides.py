@@ -15,11 +15,12 @@ side gets one more element; the counts only grow, so it ends.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PatchSides", "patch_sides", "raisable_classes", "solve_counts"]
+__all__ = ["PatchSides", "patch_sides", "raisable_classes", "solve_counts", "union_find"]
 
 
 @dataclass
@@ -107,12 +108,9 @@ def _matching(a: list[int], b: list[int], lengths: dict[int, float] | None) -> b
     return bool(np.abs(fa - fb).max() <= MATCHING_SPLITS)
 
 
-def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
-             ) -> dict[int, int]:
-    """Curve -> class root, linking the single curves of opposite sides, and (with
-    ``lengths``) the curves of opposite sides that split alike one by one (a pipe face
-    between two holes' O-grids: its loops' pieces then carry the same nodes, so the
-    grid does not twist)."""
+def union_find() -> tuple[dict[int, int], Callable[[int], int]]:
+    """An empty union-find over curve tags: its parent map (``parent[find(a)] =
+    find(b)`` joins two sets) and its ``find`` (with path halving)."""
     parent: dict[int, int] = {}
 
     def find(c: int) -> int:
@@ -121,6 +119,16 @@ def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
             c = parent[c]
         return c
 
+    return parent, find
+
+
+def _classes(patches: list[PatchSides], lengths: dict[int, float] | None = None
+             ) -> dict[int, int]:
+    """Curve -> class root, linking the single curves of opposite sides, and (with
+    ``lengths``) the curves of opposite sides that split alike one by one (a pipe face
+    between two holes' O-grids: its loops' pieces then carry the same nodes, so the
+    grid does not twist)."""
+    parent, find = union_find()
     for p in patches:
         for a, b in ((0, 2), (1, 3)):
             for c in p.sides[a] + p.sides[b]:

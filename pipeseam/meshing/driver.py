@@ -49,7 +49,12 @@ from pipeseam.meshing._free_faces import (
     rings,
     score_face,
 )
-from pipeseam.meshing._patch_sides import patch_sides, raisable_classes, solve_counts
+from pipeseam.meshing._patch_sides import (
+    patch_sides,
+    raisable_classes,
+    solve_counts,
+    union_find,
+)
 
 __all__ = ["DEFAULT_MIN_AROUND", "FORMATS", "MeshResult", "SurfaceMesh", "check_min_around", "mesh",
            "mesh_file", "summary_line"]
@@ -638,14 +643,7 @@ def _off_pipes(gaps: dict[int, float], pipes: list, quads: list) -> dict[int, fl
     """``gaps`` without the curves whose counts reach a pipe patch through opposite sides
     of transfinite faces (a tube's end annulus, thinner than the size: finer round it, the
     pipe's quads would be long and thin instead)."""
-    parent: dict[int, int] = {}
-
-    def find(c: int) -> int:
-        while parent.setdefault(c, c) != c:
-            parent[c] = parent[parent[c]]
-            c = parent[c]
-        return c
-
+    parent, find = union_find()
     for p in pipes + quads:
         for a, b in ((0, 2), (1, 3)):
             for c in p.sides[a] + p.sides[b]:

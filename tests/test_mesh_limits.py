@@ -116,8 +116,11 @@ def test_real_tight_elbow_meshed_unstructured():
     assert any("meshed unstructured" in n for n in res.report["notes"])
     others = [f for i, f in faces.items() if f["role"] == "pipe" and i != 17]
     assert others and all(f["structured"] for f in others)  # the rest stay transfinite
+    # the inner elbow (R 17, r 14), seamed at its side, has its count along balanced
+    # between its intrados and its extrados (0.40 with the count from its cuts)
+    assert faces[4]["structured"] and faces[4]["min_sicn"]["min"] >= 0.5, faces[4]
     q = np.concatenate([s.quality for s in res.surfaces])
-    assert q.min() >= 0.3 and all(len(s.triangles) == 0 for s in res.surfaces)
+    assert q.min() >= 0.45 and all(len(s.triangles) == 0 for s in res.surfaces)
     assert res.report["conforming"]
 
 

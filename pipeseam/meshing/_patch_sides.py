@@ -8,7 +8,8 @@ end points of its cuts (gmsh's ``setTransfiniteSurface(..., cornerTags=...)``).
 
 Node counts are solved globally: curves that are opposite single-curve sides of a
 patch form equivalence classes, each class starts at ``round(L / size)`` elements
-(``L`` the geometric mean of its lengths, or the longest), and as long as two opposite
+(``L`` the geometric mean of the shortest and the longest of its lengths and of the
+grid lines parallel to them, or the longest), and as long as two opposite
 sides of some patch differ (sides of several curves), the coarser curve of the smaller
 side gets one more element; the counts only grow, so it ends.
 """
@@ -20,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PatchSides", "patch_sides", "raisable_classes", "solve_counts", "union_find"]
+__all__ = ["PatchSides", "line_spans", "patch_sides", "raisable_classes", "solve_counts",
+           "union_find"]
 
 
 @dataclass
@@ -91,6 +93,99 @@ def patch_sides(gmsh, s: int, cuts: set[int]) -> PatchSides | None:
              [c for c, _, _ in cyc[k1 + 1:]]]
     corners = [cyc[0][1], cyc[1][1], cyc[k1][1], cyc[k1 + 1][1]]
     return PatchSides(s, sides, corners)
+
+
+#: :func:`line_spans` takes this many grid lines each way, and points on each.
+SPAN_LINES, SPAN_POINTS = 9, 17
+#: ... and trusts a patch's estimate when its first and last lines are its two sides'
+#: lengths to within this (else, e.g. where a patch's parameters wrap round a period,
+#: the patch adds nothing).
+SPAN_CHECK = 0.05
+
+
+def _side_uv(gmsh, s: int, side: list[int], start: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Points of the curves of ``side`` from corner point ``start`` on (8 segments per
+    curve): their 3D positions and their parameters on surface ``s``."""
+    xs, uvs, at = [], [], start
+    for c in side:
+        ends = _ends(gmsh, c)
+        if at not in ends or len(ends) != 2:
+            return None
+        (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
+        ts = list(np.linspace(t0, t1, 9))
+        xyz = np.asarray(gmsh.model.getValue(1, c, ts)).reshape(-1, 3)
+        uv = np.asarray(gmsh.model.reparametrizeOnSurface(1, c, ts, s)).reshape(-1, 2)
+        here = np.asarray(gmsh.model.getValue(0, at, []))
+        if np.linalg.norm(xyz[-1] - here) < np.linalg.norm(xyz[0] - here):
+            xyz, uv = xyz[::-1], uv[::-1]  # the curve's parameter runs towards ``at``
+        xs.append(xyz if not xs else xyz[1:])
+        uvs.append(uv if not uvs else uv[1:])
+        at = ends[1] if ends[0] == at else ends[0]
+    return (np.vstack(xs), np.vstack(uvs)) if xs else None
+
+
+def _uv_at(side: tuple[np.ndarray, np.ndarray], n: int) -> np.ndarray:
+    """Surface parameters at ``n`` equal fractions of a side's 3D length."""
+    X, uv = side
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(X, axis=0), axis=1))])
+    t = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(t, s, uv[:, k]) for k in range(2)])
+
+
+def _grid_line_lengths(gmsh, p: PatchSides, a: int, lengths: dict[int, float]
+                       ) -> np.ndarray | None:
+    """Lengths of the transfinite grid lines of patch ``p`` parallel to its side ``a``
+    (side ``a`` first, the opposite side last), by transfinite interpolation of the
+    sides' surface parameters, as gmsh places a transfinite surface's nodes."""
+    b, c, d = (a + 1) % 4, (a + 2) % 4, (a + 3) % 4
+    got = [_side_uv(gmsh, p.surface, p.sides[a], p.corners[a]),
+           _side_uv(gmsh, p.surface, p.sides[b], p.corners[b]),
+           _side_uv(gmsh, p.surface, p.sides[c][::-1], p.corners[d]),
+           _side_uv(gmsh, p.surface, p.sides[d][::-1], p.corners[a])]
+    if any(g is None for g in got):
+        return None
+    A, C = (_uv_at(g, SPAN_POINTS) for g in (got[0], got[2]))  # lines' ends: D to B
+    B, D = (_uv_at(g, SPAN_LINES) for g in (got[1], got[3]))
+    span = np.ptp(np.vstack([A, B, C, D]), axis=0).max()
+    if not span > 0 or max(np.abs(A[0] - D[0]).max(), np.abs(A[-1] - B[0]).max(),
+                           np.abs(C[0] - D[-1]).max(), np.abs(C[-1] - B[-1]).max()) > 1e-3 * span:
+        return None  # the sides' parameters do not meet at the corners (a period)
+    t = np.linspace(0.0, 1.0, SPAN_LINES)[:, None, None]
+    sg = np.linspace(0.0, 1.0, SPAN_POINTS)[None, :, None]
+    uv = ((1 - t) * A[None] + t * C[None] + (1 - sg) * D[:, None] + sg * B[:, None]
+          - ((1 - sg) * (1 - t) * A[0] + sg * (1 - t) * A[-1]
+             + (1 - sg) * t * C[0] + sg * t * C[-1]))
+    X = np.asarray(gmsh.model.getValue(2, p.surface, uv.reshape(-1).tolist())).reshape(
+        SPAN_LINES, SPAN_POINTS, 3)
+    out = np.linalg.norm(np.diff(X, axis=1), axis=2).sum(axis=1)
+    la, lc = (sum(lengths[x] for x in p.sides[k]) for k in (a, c))
+    if abs(out[0] - la) > SPAN_CHECK * la or abs(out[-1] - lc) > SPAN_CHECK * lc:
+        return None
+    return out
+
+
+def line_spans(gmsh, patches: list[PatchSides], lengths: dict[int, float]
+               ) -> dict[int, list[float]]:
+    """Curve -> the shortest and the longest transfinite grid line parallel to it in the
+    patches it is a single-curve side of.
+
+    On a tight elbow seamed at its side, the seam is the bend radius times the angle
+    long, but the intrados is much shorter and the extrados much longer: the count along
+    must balance those, not the seam (:func:`solve_counts`).  A patch whose grid lines
+    cannot be estimated (its sides' surface parameters do not join up) adds nothing."""
+    out: dict[int, list[float]] = {}
+    for p in patches:
+        if any(not side for side in p.sides):
+            continue
+        for a in (0, 1):
+            est = _grid_line_lengths(gmsh, p, a, lengths)
+            if est is None:
+                continue
+            for k in (a, a + 2):
+                if len(p.sides[k]) == 1:
+                    got = out.setdefault(p.sides[k][0], [np.inf, 0.0])
+                    got[0], got[1] = min(got[0], float(est.min())), max(got[1], float(est.max()))
+    return out
 
 
 #: Opposite sides of several curves each are linked curve by curve when their curves
@@ -216,10 +311,44 @@ def _closure(patches: list[PatchSides], on: dict, start: tuple[int, int],
     return chosen
 
 
+#: A class's count from its lengths and the size is kept unless a grid line parallel to
+#: its curves would then have quads whose aspect ratio alone bounds minSICN below this;
+#: then it moves towards the count that balances the shortest and the longest line, as
+#: far as needed to reach this, and stays where no count does.
+ASPECT_SICN = 0.5
+
+
+def _aspect_sicn(lines: np.ndarray, n: int, size: float) -> float:
+    """minSICN of ``L / n`` by ``size`` rectangles over the line lengths ``L``."""
+    a = lines / (n * size)
+    return float(np.min(2 * a / (1 + a * a)))
+
+
+def _start_count(members: list[float], lines: list[float], size: float, rule: str) -> int:
+    """The start count of a class of linked curves with lengths ``members``, whose
+    patches have grid lines ``lines`` parallel to them (the members included)."""
+    if rule == "longest":
+        return max(1, int(round(max(members) / size)))
+    n0 = max(1, int(round(float(np.exp(np.mean(np.log(np.maximum(members, 1e-300)))))
+                          / size)))
+    ls = np.maximum(np.asarray(lines, dtype=float), 1e-300)
+    if _aspect_sicn(ls, n0, size) >= ASPECT_SICN:
+        return n0
+    n_bal = max(1, int(round(float(np.sqrt(ls.min() * ls.max())) / size)))
+    step = 1 if n_bal > n0 else -1
+    for n in range(n0 + step, n_bal + step, step):
+        if _aspect_sicn(ls, n, size) >= ASPECT_SICN:
+            return n
+    return n0  # no count makes it good: the size's (an elbow almost as tight as its
+    # tube, whose transfinite patch is then meshed again unstructured, POOR_PATCH)
+
+
 def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: float,
                  min_elements: int = 2, rule: str = "balanced",
                  max_rounds: int = 100000, min_loop: dict[int, int] | None = None,
-                 local_size: dict[int, float] | None = None) -> dict[int, int] | None:
+                 local_size: dict[int, float] | None = None,
+                 min_cut: dict[int, int] | None = None,
+                 spans: dict[int, list[float]] | None = None) -> dict[int, int] | None:
     """Elements per curve so that opposite sides of every patch have equal totals.
 
     Parameters
@@ -230,12 +359,13 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     size : float
         Target element size.
     min_elements : int
-        Fewest elements on a side.
+        Fewest elements on a side (but see ``min_cut``).
     rule : {"balanced", "longest"}
         The start count of a class of curves linked through opposite sides: from the
-        geometric mean of their lengths ("balanced": the elements' aspect ratios are
-        spread evenly, e.g. over the inner and outer side of an elbow) or from the
-        longest ("longest": no element longer than ``size``).
+        geometric mean of the shortest and the longest of their lengths and ``spans``
+        ("balanced": the worst aspect ratios at both ends are alike, e.g. on the inner
+        and the outer side of an elbow) or from the longest ("longest": no element
+        longer than ``size``).
     max_rounds : int
         Give up (None) after this many increments.
     min_loop : dict, optional
@@ -244,6 +374,14 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     local_size : dict, optional
         Curve tag -> a smaller target size for it; a class of linked curves takes the
         smallest of its members' sizes.
+    min_cut : dict, optional
+        Surface tag -> fewest elements on each of its cut sides (sides 0 and 2) instead
+        of ``min_elements``: a pipe patch's cuts run along the axis and are straight or
+        gently bent, so a band shorter than the size may be one element long (two would
+        make its quads twice as thin).
+    spans : dict, optional
+        Curve -> lengths of grid lines parallel to it (:func:`line_spans`), taken as
+        members of its class for the start count.
 
     Returns
     -------
@@ -254,19 +392,22 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
         raise ValueError(f"rule must be 'balanced' or 'longest', got {rule!r}")
     root = _classes(patches, lengths)
     members: dict[int, list[float]] = {}
+    lines: dict[int, list[float]] = {}
     for c, r in root.items():
         members.setdefault(r, []).append(lengths[c])
-    ref = {r: float(np.exp(np.mean(np.log(np.maximum(ls, 1e-300))))) if rule == "balanced"
-           else max(ls) for r, ls in members.items()}
+        lines.setdefault(r, []).extend([lengths[c], *(spans or {}).get(c, [])])
     local = local_size or {}
     csize: dict[int, float] = {}
     for c, r in root.items():
         csize[r] = min(csize.get(r, size), local.get(c, size))
-    n = {c: max(1, int(round(ref[root[c]] / csize[root[c]]))) for c in root}
+    start = {r: _start_count(ls, lines[r], csize[r], rule) for r, ls in members.items()}
+    n = {c: start[root[c]] for c in root}
     min_loop = min_loop or {}
+    min_cut = min_cut or {}
     for p in patches:
         for k, side in enumerate(p.sides):
-            least = max(min_elements, min_loop.get(p.surface, 0) if k % 2 else 0)
+            least = max(min_elements, min_loop.get(p.surface, 0)) if k % 2 \
+                else min_cut.get(p.surface, min_elements)
             while side and sum(n[c] for c in side) < least:
                 c = max(side, key=lambda c: lengths[c] / n[c])
                 n[c] += 1

@@ -50,6 +50,7 @@ from pipeseam.meshing._free_faces import (
     score_face,
 )
 from pipeseam.meshing._patch_sides import (
+    line_spans,
     patch_sides,
     raisable_classes,
     solve_counts,
@@ -72,6 +73,15 @@ PATCH_MARGIN = 0.1
 #: grid) have their interior nodes near the worst quads smoothed, the elements kept:
 #: still structured, no irregular node (DN15's tee branch: 0.26 -> 0.29).
 SMOOTH_PATCH_BELOW = 0.5
+
+#: A pipe patch may be one element long (a band shorter than the size, e.g. a flange's
+#: rim) when its grid lines along are alike to within this: its loops are parallel.
+#: Where they are not (a bore through a tube's wall, its ends saddles), one element
+#: along would be a warped quad, and ``min_elements`` holds.
+PARALLEL_LOOPS = 0.1
+#: ... and its loop pieces plane: their points' spread off their best plane at most
+#: this fraction of their spread in it (the singular values of the centred points).
+PLANE_LOOPS = 1e-3
 
 #: Fewest elements around a seamed pipe face unless asked otherwise (``min_around``).
 DEFAULT_MIN_AROUND = 8
@@ -364,12 +374,14 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         With ``structured=False``: the report of :func:`pipeseam.add_seams` on the same
         shape, for the face roles (else they are classified afresh).
     min_elements : int
-        Fewest elements on a side of a pipe patch.
+        Fewest elements on a side of a patch; a pipe patch's cuts (along the axis) may
+        have one, where the face is shorter than the size (a flange's rim).
     counts : {"balanced", "longest"}
         Node counts of a class of curves that must match (opposite sides of patches):
-        from the geometric mean of their lengths / size (default; the aspect ratios of
-        the elements are spread evenly, over the inner and outer side of an elbow, or a
-        fillet ring and the thinner cylinder it joins) or from the longest / size.
+        from the geometric mean of the shortest and the longest of their lengths and of
+        the grid lines parallel to them, over the size (default; the worst aspect ratios
+        are balanced: over the intrados and the extrados of an elbow, or a fillet ring
+        and the thinner cylinder it joins) or from the longest / size.
     min_around : int
         Fewest elements around a seamed pipe face (default 8): where the size gives
         fewer, this many are used instead, and the report says so (``raised_around``,
@@ -611,7 +623,9 @@ def _local_sizes(sides: dict, lengths: dict, inp_of: dict[int, int], before: dic
 
 def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int, int],
                       st: _Settings, ring: dict | None = None,
-                      gaps: dict[int, float] | None = None
+                      gaps: dict[int, float] | None = None,
+                      spans: dict[int, list[float]] | None = None,
+                      one_along: set[int] | None = None
                       ) -> tuple[dict[int, int], list[dict], dict]:
     """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
     transfinite too and the unseamed annuli ``ring`` given equal loops, else (no
@@ -619,10 +633,12 @@ def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int,
     size where it runs near another curve of a face (:func:`gap_sizes`)."""
     extra = {**(ring or {}), **quads}
     if extra:
-        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra, gaps)
+        counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra, gaps, spans,
+                                             one_along)
         if counts:
             return counts, raised, quads
-    counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, None, gaps)
+    counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, None, gaps, spans,
+                                         one_along)
     return counts, raised, {}
 
 
@@ -652,18 +668,45 @@ def _off_pipes(gaps: dict[int, float], pipes: list, quads: list) -> dict[int, fl
     return {c: g for c, g in gaps.items() if c not in parent or find(c) not in on_pipes}
 
 
+def _parallel_loops(gmsh, ps, spans: dict[int, list[float]]) -> bool:
+    """Whether a pipe patch's grid lines along its cuts are alike in length
+    (:data:`PARALLEL_LOOPS`) and its loop pieces plane (:data:`PLANE_LOOPS`): a band
+    between two parallel plane loops, whose quads stay flat with one element along."""
+    got = [spans[side[0]] for side in (ps.sides[0], ps.sides[2])
+           if len(side) == 1 and side[0] in spans]
+    if not got or max(g[1] for g in got) > (1 + PARALLEL_LOOPS) * min(g[0] for g in got):
+        return False
+    for side in (ps.sides[1], ps.sides[3]):
+        pts = []
+        for c in side:
+            (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
+            pts.append(np.asarray(gmsh.model.getValue(1, c, list(np.linspace(t0, t1, 9))))
+                       .reshape(-1, 3))
+        X = np.vstack(pts)
+        X = X - X.mean(axis=0)
+        sv = np.linalg.svd(X, compute_uv=False)
+        if sv[-1] > PLANE_LOOPS * sv[0]:
+            return False
+    return True
+
+
 def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings,
-                        quads: dict | None = None, gaps: dict[int, float] | None = None
+                        quads: dict | None = None, gaps: dict[int, float] | None = None,
+                        spans: dict[int, list[float]] | None = None,
+                        one_along: set[int] | None = None
                         ) -> tuple[dict[int, int], list[dict]]:
     """Node counts of the pipe patches' curves (and of the four-sided faces ``quads``),
     at least ``st.min_around`` around each pipe face, the curves of ``gaps`` at their
     sizes there; also the faces whose count around was raised (``{"index", "from",
-    "to"}``).
+    "to"}``).  ``spans``: curve -> lengths of the grid lines parallel to it
+    (:func:`line_spans`); ``one_along``: the pipe patches that may be one element long
+    (:func:`_parallel_loops`).
     """
     args = (list(sides.values()) + list((quads or {}).values()), lengths, st.size,
             st.min_elements, st.rule)
     gaps = _off_pipes(gaps or {}, list(sides.values()), list((quads or {}).values()))
-    counts = solve_counts(*args, local_size=gaps) or {}
+    cut = {t: 1 for t in one_along or ()}
+    counts = solve_counts(*args, local_size=gaps, min_cut=cut, spans=spans) or {}
     if not counts:
         return {}, []
     before = _around(sides, counts, inp_of)
@@ -674,7 +717,8 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
     local = _local_sizes(sides, lengths, inp_of, before, st)
     for c, g in gaps.items():
         local[c] = min(local.get(c, g), g)
-    counts = solve_counts(*args, min_loop=least, local_size=local) or {}
+    counts = solve_counts(*args, min_loop=least, local_size=local, min_cut=cut,
+                          spans=spans) or {}
     after = _around(sides, counts, inp_of) if counts else {}
     raised = [{"index": i, "from": n, "to": after[i]} for i, n in sorted(before.items())
               if n < st.min_around and i in after]
@@ -768,8 +812,11 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                    for ps in [*sides.values(), *free_quads.values(), *ring.values()]
                    for side in ps.sides for c in side}
         gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others}, h)
+        spans = line_spans(gmsh, [*sides.values(), *free_quads.values()], lengths)
+        one_along = {t for t, ps in sides.items()
+                     if face_of[t] not in st.blocks and _parallel_loops(gmsh, ps, spans)}
         counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
-                                                       st, ring, gaps)
+                                                       st, ring, gaps, spans, one_along)
         if not counts:
             sides = {}
         patches = [t for t in patches if t in sides]

@@ -124,6 +124,21 @@ def test_real_tight_elbow_meshed_unstructured():
     assert res.report["conforming"]
 
 
+@pytest.mark.xdist_group("real_models")
+def test_real_tight_elbow_at_the_default_size_unstructured_all_quads():
+    """At the default size the tight bend's unstructured meshes all leave triangles
+    (the best 0.48 with them); filled to quads (0.40) it beats its transfinite mesh
+    (0.12: ten elements along an intrados 1.6 long), which it did not with triangles."""
+    res = mesh(read_shape(DATA / "fcl_pvc_elbow90_32mm.step"))
+    tight = {f["index"]: f for f in res.report["faces"]}[17]
+    assert res.report["free_faces"]["pipe_faces_unstructured"] == [17]
+    assert not tight["structured"] and tight["quad_share"] == 1.0
+    assert tight["min_sicn"]["min"] >= 0.3, tight
+    q = np.concatenate([s.quality for s in res.surfaces])
+    assert q.min() >= 0.3 and all(len(s.triangles) == 0 for s in res.surfaces)
+    assert res.report["conforming"]
+
+
 def _loop_edges(res, index: int) -> list[int]:
     """Boundary edges of face ``index``'s mesh, per loop (largest first)."""
     from scipy.sparse import coo_matrix

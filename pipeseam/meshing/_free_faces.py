@@ -468,7 +468,8 @@ def _try_keeping_curves(gmsh, faces: list[int], config: tuple[int, int], quads: 
 def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
                      first: tuple[int, int] = ALTERNATIVES[0],
                      blossom_only: set[int] | frozenset = frozenset(),
-                     frontal_only: set[int] | frozenset = frozenset()) -> dict[int, dict]:
+                     frontal_only: set[int] | frozenset = frozenset(),
+                     fill: set[int] | frozenset = frozenset()) -> dict[int, dict]:
     """Mesh again, with the :data:`ALTERNATIVES`, the faces whose mesh is not good.
 
     Parameters
@@ -488,6 +489,11 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
     frontal_only : set, optional
         Surfaces tried like an apex face, with :data:`APEX_ALGORITHM` and Blossom only
         (Frontal-Delaunay for quads crashed gmsh on those cone patches with Blossom too).
+    fill : set, optional
+        Surfaces whose meshes with triangles are scored after the all-quad fill
+        (:func:`quads_only`), and keep it: the poor pipe patches, whose unstructured
+        meshes are weighed against a transfinite one that has no triangle (the PVC
+        elbow's tight bend at the default size: 0.48 with triangles, 0.12 transfinite).
 
     Returns
     -------
@@ -517,6 +523,9 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
             continue
         for s in todo:
             sc = score_face(gmsh, s)
+            if s in fill and not sc.no_triangles:
+                _quads_only_face(gmsh, s, None)
+                sc = score_face(gmsh, s)
             if sc > best[s][0]:
                 best[s] = (sc, config)
     groups: dict[tuple[int, int], list[int]] = {}
@@ -525,6 +534,9 @@ def remesh_bad_faces(gmsh, faces: list[int], quads: dict | None = None,
     for config, ss in groups.items():
         if not _try(gmsh, ss, config, quads):  # pragma: no cover - worked a moment ago
             _try(gmsh, ss, first, quads)
+        for s in ss:  # the fill again, as it was scored
+            if s in fill and config != TRANSFINITE:
+                _quads_only_face(gmsh, s, None)
     gmsh.option.setNumber("Mesh.RecombinationAlgorithm", first[1])
     return {s: {"algorithm": best[s][1][0], "recombination": best[s][1][1],
                 "tried": tried[s]} for s in bad}

@@ -13,7 +13,7 @@ recombination, every curve's count chosen so that each face has an even number o
 boundary edges (all quads possible); a face that still has triangles, inverted elements
 or minSICN below 0.6 is meshed again with other algorithms and keeps the best (so is a
 pipe patch with inverted elements or minSICN below :data:`POOR_PATCH`, which keeps an
-unstructured mesh only where it is clearly better).  The report also says what each
+unstructured mesh, its triangles filled to quads, only where it is clearly better).  The report also says what each
 face's geometry allows: its sharpest corner and the minSICN bound that sets
 (:mod:`pipeseam.meshing._corners`).
 
@@ -867,7 +867,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                                     {**free_quads, **{t: sides[t] for t in poor}},
                                     blossom_only={t for t in poor if was[t].no_inverted},
                                     frontal_only={t for t in poor if was[t].no_inverted
-                                                  and gmsh.model.getType(2, t) == "Cone"})
+                                                  and gmsh.model.getType(2, t) == "Cone"},
+                                    fill=set(poor))
         _structured_unless_better(gmsh, poor, was, remeshed, sides)
         unstructured = sorted({inp[face_of[t]] for t in poor
                                if remeshed.get(t, {}).get("algorithm", 0) != 0})

@@ -46,6 +46,13 @@ GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28
 GMSH_ALONE_MIN_DEFAULT = {"fcl_dn15_fig130": 0.06, "fcl_hvac_round_bend_reduction": -0.59,
                           "fcl_key_ring_18_9mm": -0.54, "fcl_pvc_elbow90_32mm": -0.62,
                           "occt_ec_exhaust": -0.42, "trimesh_featuretype": 0.21}
+#: The real models whose minSICN min reaches the issue's 0.3 overall, at diagonal / 60
+#: and at the default size (the HVAC bend since its counts along balance its bands and
+#: elbows, the PVC elbow since its tight bend is meshed unstructured and filled).
+AT_LEAST_03 = ("fcl_hvac_round_bend_reduction", "fcl_key_ring_18_9mm",
+               "fcl_pvc_elbow90_32mm", "trimesh_featuretype")
+AT_LEAST_03_DEFAULT = ("fcl_hvac_round_bend_reduction", "fcl_key_ring_18_9mm",
+                       "fcl_pvc_elbow90_32mm")
 #: The real models that keep a few triangles (small faces where an all-quad fill would
 #: invert an element), with gmsh alone's minSICN min and our share of quads at least.
 WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.995), "fcl_racor_fitting": (-0.07, 0.99)}
@@ -142,6 +149,7 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert nt == 0 and nq > 0, (name, nt)
     assert q.min() > 0, (name, int(np.sum(q <= 0)))
     assert q.min() >= GMSH_ALONE_MIN[name], (name, q.min())
+    assert name not in AT_LEAST_03 or q.min() >= 0.3, (name, q.min())
     assert res.report["conforming"]
     # the surface stays where it is (smoothing puts nodes back on it); the exhaust's
     # mesh was 2.0 % short before any smoothing of free faces (gmsh alone's: 0.7 %); the
@@ -159,6 +167,7 @@ def test_real_model_at_the_default_size_all_quads_and_no_worse_than_gmsh_alone(n
     nq, nt, q = _elements(res)
     assert nt == 0 and nq > 0 and q.min() > 0, (name, nt, q.min())
     assert q.min() >= GMSH_ALONE_MIN_DEFAULT[name], (name, q.min())
+    assert name not in AT_LEAST_03_DEFAULT or q.min() >= 0.3, (name, q.min())
     assert res.report["conforming"]
 
 

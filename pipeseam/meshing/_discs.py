@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from pipeseam.meshing._free_faces import curve_uses, face_quads, smoothed
+from pipeseam.meshing._patch_sides import curve_points
 
 __all__ = ["BULGES", "RHOS", "SMOOTHING", "smooth_discs", "split_discs"]
 
@@ -65,12 +66,7 @@ def _disc(gmsh, s: int) -> dict | None:
             any(gmsh.model.getType(1, c) != "Circle" for c in curves):
         return None
     c = np.asarray(gmsh.model.occ.getCenterOfMass(2, s))
-    pts = []
-    for cv in curves:
-        (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, cv)
-        pts.append(np.asarray(gmsh.model.getValue(1, cv, list(np.linspace(t0, t1, 5))))
-                   .reshape(-1, 3))
-    pts = np.vstack(pts)
+    pts = np.vstack([curve_points(gmsh, cv, 5)[1] for cv in curves])
     d = np.linalg.norm(pts - c, axis=1)
     r = float(d.mean())
     area = gmsh.model.occ.getMass(2, s)
@@ -94,9 +90,7 @@ def _nodes(gmsh, disc: dict, counts: dict[int, int], size: float) -> list[tuple[
     keys: dict[int, list[float]] = {}
     for cv in disc["curves"]:
         n = counts.get(cv) or max(1, int(round(gmsh.model.occ.getMass(1, cv) / size)))
-        (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, cv)
-        xs = np.asarray(gmsh.model.getValue(1, cv, list(np.linspace(t0, t1, n + 1))))
-        for k, x in enumerate(xs.reshape(-1, 3)):
+        for k, x in enumerate(curve_points(gmsh, cv, n + 1)[1]):
             a = math.atan2((x - c) @ e2, (x - c) @ e1) % (2 * math.pi)
             key = round(a, 9)
             if key >= round(2 * math.pi, 9):  # the same as 0

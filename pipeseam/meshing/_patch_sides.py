@@ -8,8 +8,9 @@ end points of its cuts (gmsh's ``setTransfiniteSurface(..., cornerTags=...)``).
 
 Node counts are solved globally: curves that are opposite single-curve sides of a
 patch form equivalence classes, each class starts at ``round(L / size)`` elements
-(``L`` the geometric mean of the shortest and the longest of its lengths and of the
-grid lines parallel to them, or the longest), and as long as two opposite
+(``L`` the geometric mean of its lengths, or the longest; moved towards balancing the
+shortest and the longest transfinite grid line parallel to them where their quads
+would be too long or too thin, :data:`ASPECT_SICN`), and as long as two opposite
 sides of some patch differ (sides of several curves), the coarser curve of the smaller
 side gets one more element; the counts only grow, so it ends.
 """
@@ -21,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PatchSides", "line_spans", "patch_sides", "raisable_classes", "solve_counts",
-           "union_find"]
+__all__ = ["PatchSides", "curve_points", "line_spans", "patch_sides", "raisable_classes",
+           "solve_counts", "union_find"]
 
 
 @dataclass
@@ -103,6 +104,14 @@ SPAN_LINES, SPAN_POINTS = 9, 17
 SPAN_CHECK = 0.05
 
 
+def curve_points(gmsh, c: int, n: int) -> tuple[list[float], np.ndarray]:
+    """``n`` parameters of curve ``c`` at equal steps from end to end, and its points
+    there (``n`` by 3)."""
+    (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
+    ts = list(np.linspace(t0, t1, n))
+    return ts, np.asarray(gmsh.model.getValue(1, c, ts)).reshape(-1, 3)
+
+
 def _side_uv(gmsh, s: int, side: list[int], start: int) -> tuple[np.ndarray, np.ndarray] | None:
     """Points of the curves of ``side`` from corner point ``start`` on (8 segments per
     curve): their 3D positions and their parameters on surface ``s``."""
@@ -111,9 +120,7 @@ def _side_uv(gmsh, s: int, side: list[int], start: int) -> tuple[np.ndarray, np.
         ends = _ends(gmsh, c)
         if at not in ends or len(ends) != 2:
             return None
-        (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
-        ts = list(np.linspace(t0, t1, 9))
-        xyz = np.asarray(gmsh.model.getValue(1, c, ts)).reshape(-1, 3)
+        ts, xyz = curve_points(gmsh, c, 9)
         uv = np.asarray(gmsh.model.reparametrizeOnSurface(1, c, ts, s)).reshape(-1, 2)
         here = np.asarray(gmsh.model.getValue(0, at, []))
         if np.linalg.norm(xyz[-1] - here) < np.linalg.norm(xyz[0] - here):
@@ -362,10 +369,11 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
         Fewest elements on a side (but see ``min_cut``).
     rule : {"balanced", "longest"}
         The start count of a class of curves linked through opposite sides: from the
-        geometric mean of the shortest and the longest of their lengths and ``spans``
-        ("balanced": the worst aspect ratios at both ends are alike, e.g. on the inner
-        and the outer side of an elbow) or from the longest ("longest": no element
-        longer than ``size``).
+        geometric mean of their lengths ("balanced"; where the quads on the shortest or
+        the longest of their lengths and ``spans`` would then be bounded below
+        :data:`ASPECT_SICN` by their aspect ratio, e.g. on the intrados of an elbow
+        seamed at its side, the count moves towards balancing those two) or from the
+        longest ("longest": no element longer than ``size``).
     max_rounds : int
         Give up (None) after this many increments.
     min_loop : dict, optional

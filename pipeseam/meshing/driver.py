@@ -13,9 +13,9 @@ recombination, every curve's count chosen so that each face has an even number o
 boundary edges (all quads possible); a face that still has triangles, inverted elements
 or minSICN below 0.6 is meshed again with other algorithms and keeps the best (so is a
 pipe patch with inverted elements or minSICN below :data:`POOR_PATCH`, which keeps an
-unstructured mesh, its triangles filled to quads, only where it is clearly better).  The report also says what each
-face's geometry allows: its sharpest corner and the minSICN bound that sets
-(:mod:`pipeseam.meshing._corners`).
+unstructured mesh, its triangles filled to quads, only where it is clearly better).
+The report also says what each face's geometry allows: its sharpest corner and the
+minSICN bound that sets (:mod:`pipeseam.meshing._corners`).
 
 ``structured=False`` is the anchor: gmsh alone on the unseamed model, quasi-structured
 quads (``Mesh.Algorithm = 11``, ``Mesh.RecombineAll = 1``).
@@ -50,6 +50,7 @@ from pipeseam.meshing._free_faces import (
     score_face,
 )
 from pipeseam.meshing._patch_sides import (
+    curve_points,
     line_spans,
     patch_sides,
     raisable_classes,
@@ -378,10 +379,11 @@ def mesh(shape: Any, size: float | None = None, output: str | Path | None = None
         have one, where the face is shorter than the size (a flange's rim).
     counts : {"balanced", "longest"}
         Node counts of a class of curves that must match (opposite sides of patches):
-        from the geometric mean of the shortest and the longest of their lengths and of
-        the grid lines parallel to them, over the size (default; the worst aspect ratios
-        are balanced: over the intrados and the extrados of an elbow, or a fillet ring
-        and the thinner cylinder it joins) or from the longest / size.
+        from the geometric mean of their lengths / size (default; the aspect ratios of
+        the elements are spread evenly, over a fillet ring and the thinner cylinder it
+        joins, and where the patches' grid lines between those curves are much shorter
+        or longer, e.g. the intrados and the extrados of an elbow seamed at its side,
+        the count moves towards balancing them) or from the longest / size.
     min_around : int
         Fewest elements around a seamed pipe face (default 8): where the size gives
         fewer, this many are used instead, and the report says so (``raised_around``,
@@ -677,12 +679,7 @@ def _parallel_loops(gmsh, ps, spans: dict[int, list[float]]) -> bool:
     if not got or max(g[1] for g in got) > (1 + PARALLEL_LOOPS) * min(g[0] for g in got):
         return False
     for side in (ps.sides[1], ps.sides[3]):
-        pts = []
-        for c in side:
-            (t0,), (t1,) = gmsh.model.getParametrizationBounds(1, c)
-            pts.append(np.asarray(gmsh.model.getValue(1, c, list(np.linspace(t0, t1, 9))))
-                       .reshape(-1, 3))
-        X = np.vstack(pts)
+        X = np.vstack([curve_points(gmsh, c, 9)[1] for c in side])
         X = X - X.mean(axis=0)
         sv = np.linalg.svd(X, compute_uv=False)
         if sv[-1] > PLANE_LOOPS * sv[0]:

@@ -134,11 +134,11 @@ _GAP_SAMPLES = 8
 
 def _curve_points(gmsh, c: int, size: float) -> np.ndarray:
     """Points along curve ``c``, about ``size / _GAP_SAMPLES`` apart (by parameter)."""
+    from pipeseam.meshing._patch_sides import curve_points
+
     n = int(min(2000, max(5, math.ceil(_GAP_SAMPLES * gmsh.model.occ.getMass(1, c) / size)
                                 + 1)))
-    lo, hi = gmsh.model.getParametrizationBounds(1, c)
-    t = np.linspace(lo[0], hi[0], n)
-    return np.asarray(gmsh.model.getValue(1, c, t), dtype=float).reshape(-1, 3)
+    return curve_points(gmsh, c, n)[1]
 
 
 def gap_sizes(gmsh, uses: dict[int, dict[int, int]], size: float) -> dict[int, float]:

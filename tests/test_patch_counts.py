@@ -22,7 +22,11 @@ Known answers:
   alone do not bound minSICN below ``ASPECT_SICN``;
 - a band 3 long round a tube of radius 90 at size 10.8 (a flange's rim): one element
   along it (quads 3 by 11.8, minSICN 0.48), not ``min_elements`` = 2 (1.5 by 11.8,
-  minSICN 0.25).
+  minSICN 0.25);
+- a free four-sided strip narrower than the size (40 long and 1.41 wide at size 4): one
+  element across (quads 4 by 1.41, minSICN 0.63), not ``min_elements`` = 2 (4 by 0.71,
+  minSICN 0.34); end to end on a chamfered box, whose chamfers' long curves get
+  elements as long as the chamfer is wide (the gap rule): square quads, 28 along.
 """
 
 from __future__ import annotations
@@ -128,3 +132,41 @@ def test_short_band_may_be_one_element_long():
     assert got[3] >= 2  # the loops keep min_elements
     ratio = (math.pi * radius / got[3]) / length
     assert 2 * ratio / (1 + ratio ** 2) > 0.45
+
+
+def test_narrow_free_strip_may_be_one_element_across():
+    size, width, length = 4.0, 2.0 ** 0.5, 40.0
+    strip = [PatchSides(20, [[1], [2], [3], [4]], [1, 2, 3, 4])]
+    lengths = {1: width, 2: length, 3: width, 4: length}
+    assert solve_counts(strip, lengths, size)[1] == 2
+    got = solve_counts(strip, lengths, size, min_sides={20: 1})
+    assert got[1] == got[3] == 1 and got[2] == got[4] == 10
+    # min_loop still applies on sides 1 and 3
+    assert solve_counts(strip, lengths, size, min_sides={20: 1}, min_loop={20: 12})[2] == 12
+
+
+def test_chamfer_strip_meshed_one_element_across():
+    cq = pytest.importorskip("cadquery")
+    pytest.importorskip("gmsh")
+    from pipeseam.meshing import mesh
+
+    box = cq.Workplane("XY").box(40, 40, 10).edges("|X and >Z").chamfer(1.0).val().wrapped
+    res = mesh(box, size=4.0)
+    rep = res.report
+    assert rep["overall"]["quad_share"] == 1.0
+    # the two chamfers (the top edges along x): the faces 40 long and sqrt(2) wide.  Their
+    # long curves run sqrt(2) apart, so the gap rule gives them elements sqrt(2) long
+    # (28 along); one element across makes the quads square (two: 0.71 by 1.41, 0.8)
+    strips = [s for s in res.surfaces if abs(_area(res, s) - 40 * 2 ** 0.5) < 0.5]
+    assert len(strips) == 2
+    for s in strips:
+        assert len(s.quads) == round(40 / 2 ** 0.5) == 28 and not len(s.triangles)
+        assert min(s.quality) >= 0.95
+
+
+def _area(res, s) -> float:
+    import numpy as np
+
+    x = res.nodes[np.asarray(s.quads)] if len(s.quads) else np.zeros((0, 4, 3))
+    d1, d2 = x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]
+    return float(0.5 * np.linalg.norm(np.cross(d1, d2), axis=1).sum())

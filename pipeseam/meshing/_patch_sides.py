@@ -355,6 +355,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
                  max_rounds: int = 100000, min_loop: dict[int, int] | None = None,
                  local_size: dict[int, float] | None = None,
                  min_cut: dict[int, int] | None = None,
+                 min_sides: dict[int, int] | None = None,
                  spans: dict[int, list[float]] | None = None) -> dict[int, int] | None:
     """Elements per curve so that opposite sides of every patch have equal totals.
 
@@ -366,7 +367,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     size : float
         Target element size.
     min_elements : int
-        Fewest elements on a side (but see ``min_cut``).
+        Fewest elements on a side (but see ``min_cut`` and ``min_sides``).
     rule : {"balanced", "longest"}
         The start count of a class of curves linked through opposite sides: from the
         geometric mean of their lengths ("balanced"; where the quads on the shortest or
@@ -387,6 +388,11 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
         of ``min_elements``: a pipe patch's cuts run along the axis and are straight or
         gently bent, so a band shorter than the size may be one element long (two would
         make its quads twice as thin).
+    min_sides : dict, optional
+        Surface tag -> fewest elements on each of its sides instead of
+        ``min_elements`` (``min_loop`` and ``min_cut`` still apply): a four-sided free
+        face narrower than the size may be one element across (two would make its quads
+        twice as thin).
     spans : dict, optional
         Curve -> lengths of grid lines parallel to it (:func:`line_spans`), taken as
         members of its class for the start count.
@@ -412,10 +418,12 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     n = {c: start[root[c]] for c in root}
     min_loop = min_loop or {}
     min_cut = min_cut or {}
+    min_sides = min_sides or {}
     for p in patches:
         for k, side in enumerate(p.sides):
-            least = max(min_elements, min_loop.get(p.surface, 0)) if k % 2 \
-                else min_cut.get(p.surface, min_elements)
+            fewest = min_sides.get(p.surface, min_elements)
+            least = max(fewest, min_loop.get(p.surface, 0)) if k % 2 \
+                else min_cut.get(p.surface, fewest)
             while side and sum(n[c] for c in side) < least:
                 c = max(side, key=lambda c: lengths[c] / n[c])
                 n[c] += 1

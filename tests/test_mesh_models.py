@@ -371,6 +371,9 @@ def test_foreign_style_variants_all_quads(name, kind):
                      "seam's vertex) in a side of two curves: one element on it, a sliver "
                      "column (minSICN 0.12)")
     assert pipe_min >= 0.5
+    # the whole model at 0.3 or more (the demo assembly's flange ring, split in halves,
+    # had 0.24 with two elements across; one across: 0.45)
+    assert q.min() >= 0.3, q.min()
 
 
 def test_patch_smoothing_keeps_the_elements_and_lifts_the_worst_quad():

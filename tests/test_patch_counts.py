@@ -127,7 +127,7 @@ def test_short_band_may_be_one_element_long():
     patches = [_half_tube(10, (1, 2), (3, 4)), _half_tube(11, (2, 1), (5, 6))]
     lengths = {1: length, 2: length, **{c: math.pi * radius for c in (3, 4, 5, 6)}}
     assert solve_counts(patches, lengths, size)[1] == 2
-    got = solve_counts(patches, lengths, size, min_cut={10: 1, 11: 1})
+    got = solve_counts(patches, lengths, size, min_sides={10: (1, 2), 11: (1, 2)})
     assert got[1] == got[2] == 1
     assert got[3] >= 2  # the loops keep min_elements
     ratio = (math.pi * radius / got[3]) / length
@@ -139,10 +139,11 @@ def test_narrow_free_strip_may_be_one_element_across():
     strip = [PatchSides(20, [[1], [2], [3], [4]], [1, 2, 3, 4])]
     lengths = {1: width, 2: length, 3: width, 4: length}
     assert solve_counts(strip, lengths, size)[1] == 2
-    got = solve_counts(strip, lengths, size, min_sides={20: 1})
+    got = solve_counts(strip, lengths, size, min_sides={20: (1, 1)})
     assert got[1] == got[3] == 1 and got[2] == got[4] == 10
     # min_loop still applies on sides 1 and 3
-    assert solve_counts(strip, lengths, size, min_sides={20: 1}, min_loop={20: 12})[2] == 12
+    assert solve_counts(strip, lengths, size, min_sides={20: (1, 1)},
+                        min_loop={20: 12})[2] == 12
 
 
 def test_chamfer_strip_meshed_one_element_across():

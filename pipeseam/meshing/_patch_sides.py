@@ -354,8 +354,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
                  min_elements: int = 2, rule: str = "balanced",
                  max_rounds: int = 100000, min_loop: dict[int, int] | None = None,
                  local_size: dict[int, float] | None = None,
-                 min_cut: dict[int, int] | None = None,
-                 min_sides: dict[int, int] | None = None,
+                 min_sides: dict[int, tuple[int, int]] | None = None,
                  spans: dict[int, list[float]] | None = None) -> dict[int, int] | None:
     """Elements per curve so that opposite sides of every patch have equal totals.
 
@@ -367,7 +366,7 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     size : float
         Target element size.
     min_elements : int
-        Fewest elements on a side (but see ``min_cut`` and ``min_sides``).
+        Fewest elements on a side (but see ``min_sides``).
     rule : {"balanced", "longest"}
         The start count of a class of curves linked through opposite sides: from the
         geometric mean of their lengths ("balanced"; where the quads on the shortest or
@@ -383,16 +382,13 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     local_size : dict, optional
         Curve tag -> a smaller target size for it; a class of linked curves takes the
         smallest of its members' sizes.
-    min_cut : dict, optional
-        Surface tag -> fewest elements on each of its cut sides (sides 0 and 2) instead
-        of ``min_elements``: a pipe patch's cuts run along the axis and are straight or
-        gently bent, so a band shorter than the size may be one element long (two would
-        make its quads twice as thin).
     min_sides : dict, optional
-        Surface tag -> fewest elements on each of its sides instead of
-        ``min_elements`` (``min_loop`` and ``min_cut`` still apply): a four-sided free
-        face narrower than the size may be one element across (two would make its quads
-        twice as thin).
+        Surface tag -> fewest elements on each of its sides 0 and 2, and on each of its
+        sides 1 and 3, instead of ``min_elements`` (``min_loop`` still applies): one
+        where two would make a patch narrower than the size twice as thin.  A pipe
+        patch's cuts (sides 0 and 2) run along the axis, so a band shorter than the size
+        may be one element long, ``(1, min_elements)``; a four-sided free face may be
+        one element across either way, ``(1, 1)``.
     spans : dict, optional
         Curve -> lengths of grid lines parallel to it (:func:`line_spans`), taken as
         members of its class for the start count.
@@ -417,13 +413,11 @@ def solve_counts(patches: list[PatchSides], lengths: dict[int, float], size: flo
     start = {r: _start_count(ls, lines[r], csize[r], rule) for r, ls in members.items()}
     n = {c: start[root[c]] for c in root}
     min_loop = min_loop or {}
-    min_cut = min_cut or {}
     min_sides = min_sides or {}
     for p in patches:
         for k, side in enumerate(p.sides):
-            fewest = min_sides.get(p.surface, min_elements)
-            least = max(fewest, min_loop.get(p.surface, 0)) if k % 2 \
-                else min_cut.get(p.surface, fewest)
+            fewest = min_sides.get(p.surface, (min_elements, min_elements))[k % 2]
+            least = max(fewest, min_loop.get(p.surface, 0)) if k % 2 else fewest
             while side and sum(n[c] for c in side) < least:
                 c = max(side, key=lambda c: lengths[c] / n[c])
                 n[c] += 1

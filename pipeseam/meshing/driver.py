@@ -627,22 +627,20 @@ def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int,
                       st: _Settings, ring: dict | None = None,
                       gaps: dict[int, float] | None = None,
                       spans: dict[int, list[float]] | None = None,
-                      one_along: set[int] | None = None,
-                      single: set[int] | frozenset = frozenset()
+                      fewest: dict[int, tuple[int, int]] | None = None
                       ) -> tuple[dict[int, int], list[dict], dict]:
     """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
     transfinite too and the unseamed annuli ``ring`` given equal loops, else (no
     solution) without them; also the quads kept.  ``gaps``: curve -> a smaller element
-    size where it runs near another curve of a face (:func:`gap_sizes`); ``single``:
-    the faces of ``quads`` and ``ring`` that may be one element across."""
+    size where it runs near another curve of a face (:func:`gap_sizes`)."""
     extra = {**(ring or {}), **quads}
     if extra:
         counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra, gaps, spans,
-                                             one_along, single)
+                                             fewest)
         if counts:
             return counts, raised, quads
     counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, None, gaps, spans,
-                                         one_along)
+                                         fewest)
     return counts, raised, {}
 
 
@@ -692,24 +690,19 @@ def _parallel_loops(gmsh, ps, spans: dict[int, list[float]]) -> bool:
 def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings,
                         quads: dict | None = None, gaps: dict[int, float] | None = None,
                         spans: dict[int, list[float]] | None = None,
-                        one_along: set[int] | None = None,
-                        single: set[int] | frozenset = frozenset()
+                        fewest: dict[int, tuple[int, int]] | None = None
                         ) -> tuple[dict[int, int], list[dict]]:
     """Node counts of the pipe patches' curves (and of the four-sided faces ``quads``),
     at least ``st.min_around`` around each pipe face, the curves of ``gaps`` at their
     sizes there; also the faces whose count around was raised (``{"index", "from",
     "to"}``).  ``spans``: curve -> lengths of the grid lines parallel to it
-    (:func:`line_spans`); ``one_along``: the pipe patches that may be one element long
-    (:func:`_parallel_loops`); ``single``: the faces of ``quads`` that may be one
-    element across (free four-sided faces and annuli, not the disc caps' blocks).
+    (:func:`line_spans`); ``fewest``: surface -> fewest elements on its sides 0 and 2,
+    and 1 and 3 (``solve_counts(min_sides=...)``).
     """
     args = (list(sides.values()) + list((quads or {}).values()), lengths, st.size,
             st.min_elements, st.rule)
     gaps = _off_pipes(gaps or {}, list(sides.values()), list((quads or {}).values()))
-    cut = {t: 1 for t in one_along or ()}
-    sides_min = {t: 1 for t in (quads or {}) if t in single}
-    counts = solve_counts(*args, local_size=gaps, min_cut=cut, spans=spans,
-                          min_sides=sides_min) or {}
+    counts = solve_counts(*args, local_size=gaps, spans=spans, min_sides=fewest) or {}
     if not counts:
         return {}, []
     before = _around(sides, counts, inp_of)
@@ -720,8 +713,8 @@ def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: 
     local = _local_sizes(sides, lengths, inp_of, before, st)
     for c, g in gaps.items():
         local[c] = min(local.get(c, g), g)
-    counts = solve_counts(*args, min_loop=least, local_size=local, min_cut=cut,
-                          spans=spans, min_sides=sides_min) or {}
+    counts = solve_counts(*args, min_loop=least, local_size=local, spans=spans,
+                          min_sides=fewest) or {}
     after = _around(sides, counts, inp_of) if counts else {}
     raised = [{"index": i, "from": n, "to": after[i]} for i, n in sorted(before.items())
               if n < st.min_around and i in after]
@@ -816,11 +809,13 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                    for side in ps.sides for c in side}
         gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others}, h)
         spans = line_spans(gmsh, [*sides.values(), *free_quads.values()], lengths)
-        one_along = {t for t, ps in sides.items()
-                     if face_of[t] not in st.blocks and _parallel_loops(gmsh, ps, spans)}
+        # one element across: free four-sided faces and annuli (not the disc caps'
+        # blocks) either way, pipe bands between parallel plane loops along
+        fewest = {**{t: (1, 1) for t in {*ring, *free_quads} - set(discs)},
+                  **{t: (1, st.min_elements) for t, ps in sides.items()
+                     if face_of[t] not in st.blocks and _parallel_loops(gmsh, ps, spans)}}
         counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
-                                                       st, ring, gaps, spans, one_along,
-                                                       {*ring, *free_quads} - set(discs))
+                                                       st, ring, gaps, spans, fewest)
         if not counts:
             sides = {}
         patches = [t for t in patches if t in sides]

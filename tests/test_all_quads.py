@@ -223,3 +223,42 @@ def test_surface_uv_gives_the_nodes_parameters_on_a_meshed_torus():
         assert r == pytest.approx(1.5, abs=1e-9)
     finally:
         gmsh.finalize()
+
+
+def test_quad_quality_is_gmsh_min_sicn_on_twisted_and_non_convex_quads():
+    """gmsh rates a quad by its corners in their own planes, signed against the normal
+    of its first three nodes: the measure the smoothing climbs must be that one (a quad
+    on a coarse curved face whose corner is straight in the tangent plane but bends
+    along the curve is inverted for gmsh).  Known answer: gmsh's own
+    ``getElementQualities`` on 400 random quads, most twisted, some non-convex."""
+    gmsh = pytest.importorskip("gmsh")
+    rng = np.random.default_rng(7)
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    quads = np.array([square + rng.normal(0.0, s, (4, 3))
+                      for s in (0.03, 0.1, 0.2, 0.35) for _ in range(100)])
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("quads")
+        s = gmsh.model.addDiscreteEntity(2)
+        n = len(quads)
+        gmsh.model.mesh.addNodes(2, s, list(range(1, 4 * n + 1)), quads.ravel().tolist())
+        gmsh.model.mesh.addElementsByType(s, 3, list(range(1, n + 1)),
+                                          list(range(1, 4 * n + 1)))
+        ref = np.asarray(gmsh.model.mesh.getElementQualities(list(range(1, n + 1)),
+                                                             "minSICN"))
+    finally:
+        gmsh.finalize()
+    assert (ref < 0).sum() > 20 and (ref > 0).sum() > 300  # both kinds are tested
+    x = quads.reshape(-1, 3)
+    q = np.arange(4 * n).reshape(-1, 4)
+    got = quad_quality(x, q, np.array([0.0, 0.0, 1.0]))
+    ref_normal = np.cross(quads[:, 2] - quads[:, 1], quads[:, 0] - quads[:, 1])
+    up = ref_normal[:, 2] > 0  # not flipped against the surface (+z)
+    assert up.sum() > 380
+    valid = ref > 0
+    np.testing.assert_allclose(got[valid & up], ref[valid & up], atol=1e-9)
+    assert np.all(got[up & ~valid] < 0)  # gmsh's inverted quads (its values inside an
+    assert np.all(got[~up] < 0)          # inverted quad are not its corners' alone)
+    # a quad flipped against the surface is negative, which gmsh cannot see
+    assert quad_quality(x, q[up][:, [2, 1, 0, 3]], np.array([0.0, 0.0, 1.0])).max() < 0

@@ -628,22 +628,33 @@ WORST_QUADS = 40
 
 
 def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Least signed inverse condition number at the corners of quads ``p`` (..., 4, 3),
-    the sign from ``normal`` (broadcast to (..., 3))."""
+    """gmsh's minSICN of linear quads ``p`` (..., 4, 3), made negative as well where a
+    quad is flipped against the surface's ``normal`` (broadcast to (..., 3)).
+
+    gmsh rates a quad by its corners: at corner ``k``, with edges ``a`` and ``b``,
+    ``2 |a x b| / (|a|^2 + |b|^2)``, negative where ``a x b`` points against the normal of
+    the triangle of the quad's first three nodes (its reference normal; checked against
+    ``getElementQualities`` on random twisted and non-convex quads, equal to rounding).
+    A non-planar quad on a curved face is so rated by the corners in their own planes,
+    not by their shadows in the surface's tangent plane: a corner that is straight in
+    the tangent plane but bends along a coarse curve can be reflex in gmsh's sense."""
+    a_all = [p[..., (k + 1) % 4, :] - p[..., k, :] for k in range(4)]
+    b_all = [p[..., k - 1, :] - p[..., k, :] for k in range(4)]
+    c_all = [np.cross(a, b) for a, b in zip(a_all, b_all, strict=True)]
+    ref = c_all[1]  # (p2 - p1) x (p0 - p1): the normal of the triangle p0 p1 p2
+    flipped = (ref * normal).sum(-1) < 0
     worst = None
-    for k in range(4):
-        a, b = p[..., (k + 1) % 4, :] - p[..., k, :], p[..., k - 1, :] - p[..., k, :]
-        det = ((a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]) * normal[..., 0]
-               + (a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]) * normal[..., 1]
-               + (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]) * normal[..., 2])
-        q = 2 * det / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
+    for a, b, c in zip(a_all, b_all, c_all, strict=True):
+        q = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1),
+                                                       1e-300)
+        q = np.where(((c * ref).sum(-1) < 0) | flipped, -q, q)
         worst = q if worst is None else np.minimum(worst, q)
     return worst
 
 
 def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Each quad's least signed inverse condition number at its corners, the sign from
-    ``normal`` (one vector, or one per quad): about gmsh's minSICN of a planar quad."""
+    """Each quad's gmsh minSICN, negative also where the quad is flipped against the
+    surface's ``normal`` (one vector, or one per quad); :func:`_corner_quality`."""
     return _corner_quality(x[quads], np.asarray(normal, dtype=float))
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from pipeseam.meshing._all_quads import all_quads, pair_paths
-from pipeseam.meshing._free_faces import quad_quality, smoothed
+from pipeseam.meshing._free_faces import gmsh_order, quad_quality, smoothed
 
 
 def _edges(elements) -> dict[tuple[int, int], int]:
@@ -229,36 +229,85 @@ def test_quad_quality_is_gmsh_min_sicn_on_twisted_and_non_convex_quads():
     """gmsh rates a quad by its corners in their own planes, signed against the normal
     of its first three nodes: the measure the smoothing climbs must be that one (a quad
     on a coarse curved face whose corner is straight in the tangent plane but bends
-    along the curve is inverted for gmsh).  Known answer: gmsh's own
-    ``getElementQualities`` on 400 random quads, most twisted, some non-convex."""
+    along the curve is inverted for gmsh), with the quads written in the node order
+    gmsh rates best (a thin quad's first three nodes can be almost in a line), either
+    way round (gmsh reverses a face's elements where it finds them facing against the
+    surface).  Known answer: gmsh's own ``getElementQualities`` on 400 random quads,
+    most twisted, some non-convex, in their order, in :func:`gmsh_order` and that
+    reversed."""
     gmsh = pytest.importorskip("gmsh")
     rng = np.random.default_rng(7)
     square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
     quads = np.array([square + rng.normal(0.0, s, (4, 3))
                       for s in (0.03, 0.1, 0.2, 0.35) for _ in range(100)])
+    n = len(quads)
+    x = quads.reshape(-1, 3)
+    q = np.arange(4 * n).reshape(-1, 4)
+    up = np.array([0.0, 0.0, 1.0])
+    turned = gmsh_order(x, q, up)
     gmsh.initialize(["-noenv"])
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("quads")
         s = gmsh.model.addDiscreteEntity(2)
-        n = len(quads)
-        gmsh.model.mesh.addNodes(2, s, list(range(1, 4 * n + 1)), quads.ravel().tolist())
-        gmsh.model.mesh.addElementsByType(s, 3, list(range(1, n + 1)),
-                                          list(range(1, 4 * n + 1)))
-        ref = np.asarray(gmsh.model.mesh.getElementQualities(list(range(1, n + 1)),
+        gmsh.model.mesh.addNodes(2, s, list(range(1, 4 * n + 1)), x.ravel().tolist())
+        reversed_ = turned[:, [0, 3, 2, 1]]  # what gmsh makes of a face it reverses
+        gmsh.model.mesh.addElementsByType(
+            s, 3, list(range(1, 3 * n + 1)),
+            (np.vstack([q, turned, reversed_]) + 1).ravel().tolist())
+        ref = np.asarray(gmsh.model.mesh.getElementQualities(list(range(1, 3 * n + 1)),
                                                              "minSICN"))
     finally:
         gmsh.finalize()
-    assert (ref < 0).sum() > 20 and (ref > 0).sum() > 300  # both kinds are tested
-    x = quads.reshape(-1, 3)
-    q = np.arange(4 * n).reshape(-1, 4)
-    got = quad_quality(x, q, np.array([0.0, 0.0, 1.0]))
-    ref_normal = np.cross(quads[:, 2] - quads[:, 1], quads[:, 0] - quads[:, 1])
-    up = ref_normal[:, 2] > 0  # not flipped against the surface (+z)
-    assert up.sum() > 380
-    valid = ref > 0
-    np.testing.assert_allclose(got[valid & up], ref[valid & up], atol=1e-9)
-    assert np.all(got[up & ~valid] < 0)  # gmsh's inverted quads (its values inside an
-    assert np.all(got[~up] < 0)          # inverted quad are not its corners' alone)
+    as_given, as_turned = ref[:n], np.minimum(ref[n:2 * n], ref[2 * n:])
+    assert (as_given < 0).sum() > 20 and (as_given > 0).sum() > 300  # both kinds
+    got = quad_quality(x, q, up)
+    t = x[turned]
+    facing = np.cross(t[:, 2] - t[:, 1], t[:, 0] - t[:, 1])[:, 2] > 0  # not flipped
+    assert facing.sum() > 380
+    valid = (as_turned > 0) & facing
+    np.testing.assert_allclose(got[valid], as_turned[valid], atol=1e-9)
+    assert np.all(got[~valid] < 0)  # inverted (gmsh's values inside one are not its
+    #                                  corners' alone) or flipped against the surface
+    # the best order, either way round, lifts some quads out of inversion
+    assert ((as_given < 0) & (as_turned > 0)).sum() >= 1
     # a quad flipped against the surface is negative, which gmsh cannot see
-    assert quad_quality(x, q[up][:, [2, 1, 0, 3]], np.array([0.0, 0.0, 1.0])).max() < 0
+    corners_up = np.all([np.cross(quads[:, (k + 1) % 4] - quads[:, k],
+                                  quads[:, k - 1] - quads[:, k])[:, 2] > 0
+                         for k in range(4)], axis=0)
+    assert corners_up.sum() > 350
+    assert quad_quality(x, q[:, [2, 1, 0, 3]], up)[corners_up].max() < 0
+
+
+def test_cusp_triangle_split_with_a_small_push():
+    """A curved strip whose sides meet at 2 degrees (a thread flank's run-out), one
+    element across, a triangle at each end: the pairing path runs along it and splits
+    every rung; the tip triangle's new node, pushed a quarter of its height along the
+    chord from the tip, leaves the band between the sides where it bends (an inverted
+    quad next to the tip); pushed a twentieth, it stays in it, and the scored fill takes
+    that split: every quad valid."""
+    from pipeseam.meshing._all_quads import PUSH, PUSH_THIN, _element_edges, _split
+
+    radius, n, t = 5.0, 6, np.tan(np.radians(1.0))
+
+    def centre(s):
+        return np.array([radius * np.sin(s / radius), radius * (1 - np.cos(s / radius)), 0.0])
+
+    def across(s):
+        return np.array([-np.sin(s / radius), np.cos(s / radius), 0.0])
+
+    side1 = [centre(i) + i * t * across(i) for i in range(1, n + 1)]
+    side2 = [centre(i) - i * t * across(i) for i in range(1, n + 1)]
+    x = np.array([centre(0.0)] + side1 + side2 + [centre(n + 0.5)])
+    el = ([[0, n + 1, 1]] + [[n + i, n + i + 1, i + 1, i] for i in range(1, n)]
+          + [[2 * n, 2 * n + 1, n]])
+    up = np.array([0.0, 0.0, 1.0])
+    (marked,) = pair_paths(x, el)[:1]
+    rates = {}
+    for push in (PUSH, PUSH_THIN):
+        y, q, _ = _split(x, el, marked, _element_edges(el), push)
+        assert len(q) == 2 * (n - 1) + 2
+        rates[push] = quad_quality(y, q, up).min()
+    assert rates[PUSH] < 0 < rates[PUSH_THIN]
+    y, q, _ = all_quads(x, el, score=lambda y, q: quad_quality(y, q, up).min())
+    assert quad_quality(y, q, up).min() == pytest.approx(rates[PUSH_THIN])

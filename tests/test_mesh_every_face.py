@@ -33,9 +33,11 @@ def test_slivers_are_meshed_and_the_block_conforms():
     slivers = [f for f in res.report["faces"] if f["index"] in (0, 1, 2, 3)]
     assert all(f["elements"] >= 1 and f["min_sicn"]["min"] > 0 for f in slivers), slivers
     # the all-quad fill is kept where gmsh finds nothing inverted: with the smoothing
-    # climbing gmsh's own measure (corners in their own planes), 31 triangles are left
-    # on slivers and at tips of a few degrees; 58 when it climbed the corners' shadows
-    # in the tangent plane (fills that gmsh then rated inverted were put back)
+    # climbing gmsh's own measure (corners in their own planes, quads written in the
+    # node order it rates best), 22 triangles are left on slivers and at tips of a few
+    # degrees; 58 when it climbed the corners' shadows in the tangent plane (fills that
+    # gmsh then rated inverted were put back)
     tri = sum(len(s.triangles) for s in res.surfaces)
     quads = sum(len(s.quads) for s in res.surfaces)
-    assert tri <= 40 and quads > 20000, (tri, quads)
+    assert tri <= 30 and quads > 20000, (tri, quads)
+    assert min(float(s.quality.min()) for s in res.surfaces if len(s.quality)) > 0

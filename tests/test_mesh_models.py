@@ -40,12 +40,14 @@ _FIXTURE_NAMES = ("rmf_sweep_circle_planar_spline", "rmf_sweep_circle_3d_spline"
 #: too long to run here).
 GMSH_ALONE_MIN = {"fcl_dn15_fig130": 0.04, "fcl_hvac_round_bend_reduction": 0.28,
                   "fcl_key_ring_18_9mm": 0.57, "fcl_pvc_elbow90_32mm": -0.70,
-                  "occt_ec_exhaust": -0.44, "trimesh_featuretype": 0.13}
+                  "fcl_racor_fitting": -0.07, "occt_ec_exhaust": -0.44,
+                  "trimesh_featuretype": 0.13}
 #: The same at the default size (diagonal / 40, ``bench_mesh.py --set real
 #: --size-factor 1.5``), for the real models that are all quads there.
 GMSH_ALONE_MIN_DEFAULT = {"fcl_dn15_fig130": 0.06, "fcl_hvac_round_bend_reduction": -0.59,
                           "fcl_key_ring_18_9mm": -0.54, "fcl_pvc_elbow90_32mm": -0.62,
-                          "occt_ec_exhaust": -0.42, "trimesh_featuretype": 0.21}
+                          "fcl_racor_fitting": -0.05, "occt_ec_exhaust": -0.42,
+                          "trimesh_featuretype": 0.21}
 #: The real models whose minSICN min reaches the issue's 0.3 overall, at diagonal / 60
 #: and at the default size (the HVAC bend since its counts along balance its bands and
 #: elbows, the PVC elbow since its tight bend is meshed unstructured and filled).
@@ -55,7 +57,9 @@ AT_LEAST_03_DEFAULT = ("fcl_hvac_round_bend_reduction", "fcl_key_ring_18_9mm",
                        "fcl_pvc_elbow90_32mm")
 #: The real models that keep a few triangles (small faces where an all-quad fill would
 #: invert an element), with gmsh alone's minSICN min and our share of quads at least.
-WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.995), "fcl_racor_fitting": (-0.07, 0.99)}
+#: (The racor was one until its thread flank's fill, a lens between helices meeting at 2
+#: degrees, was split with a smaller push and kept for its corner's bound.)
+WITH_TRIANGLES = {"fcl_pneumatic_cyl_ptr32_25": (0.00, 0.995)}
 
 
 def _elements(res, pred=lambda s: True) -> tuple[int, int, np.ndarray]:
@@ -151,6 +155,10 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert q.min() >= GMSH_ALONE_MIN[name], (name, q.min())
     assert name not in AT_LEAST_03 or q.min() >= 0.3, (name, q.min())
     assert res.report["conforming"]
+    if name == "fcl_racor_fitting":  # the worst element is where a corner's bound is:
+        # a thread's end, corners of 1.8 degrees
+        assert res.report["overall"]["sicn_bound"] < 0.05
+        assert q.min() <= res.report["overall"]["sicn_bound"] + 0.02
     # the surface stays where it is (smoothing puts nodes back on it); the exhaust's
     # mesh was 2.0 % short before any smoothing of free faces (gmsh alone's: 0.7 %); the
     # key ring's wire has 8 elements round it: chords 2.5 % shorter than the circle
@@ -183,11 +191,6 @@ def test_real_model_with_triangles_meshed_and_no_worse_than_gmsh_alone(name):
     assert q.min() > 0 and q.min() >= alone_min, (name, q.min())
     assert res.report["conforming"]
     assert all(len(s.quads) + len(s.triangles) for s in res.surfaces)  # no face dropped
-    # where the worst element is: at or near a corner's bound (a thread's end: corners
-    # of 1.8 degrees on the racor)
-    if name == "fcl_racor_fitting":
-        assert res.report["overall"]["sicn_bound"] < 0.05
-        assert q.min() <= res.report["overall"]["sicn_bound"] + 0.02
 
 
 def _area(res) -> float:

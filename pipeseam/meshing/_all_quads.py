@@ -29,11 +29,15 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-__all__ = ["DETOUR", "MAX_DENSE", "MERGE_FLOOR", "PUSH", "SMALL", "all_quads", "pair_paths"]
+__all__ = ["DETOUR", "MAX_DENSE", "MERGE_FLOOR", "PUSH", "PUSH_THIN", "SMALL", "all_quads",
+           "pair_paths"]
 
 #: A triangle's one new node is pushed this fraction of its height away from the opposite
-#: corner (into the neighbour), so that the quad it makes is not flat.
-PUSH = 0.25
+#: corner (into the neighbour), so that the quad it makes is not flat; each split is
+#: also made with the second push: at a cusp the triangle and its neighbour are slivers
+#: whose sides run a few hundredths apart, and the first push takes the node out of the
+#: band between them (the racor's thread flank, curves meeting at 2 degrees).
+PUSH, PUSH_THIN = 0.25, 0.05
 
 #: Two triangles whose union is a quad of least corner quality below this are paired
 #: by another path first (a path across their common edge costs :data:`DETOUR` times
@@ -186,7 +190,8 @@ def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None 
               score=None, keep: int = 1):
     """``elements`` (triangles and quads, rows of ``x``, one orientation) filled with
     quads only (module docstring).  Of the pairings of :func:`pair_paths`, the one whose
-    quads ``score(nodes, quads)`` rates highest (without ``score``: the first).  Returns
+    quads ``score(nodes, quads)`` rates highest (without ``score``: the first; with it,
+    each pairing is split with both pushes, :data:`PUSH` and :data:`PUSH_THIN`).  Returns
     the nodes (new ones appended), the quads ``(q, 4)`` and a mask of the nodes whose
     quads changed; None when the triangles cannot be paired.  With ``keep`` > 1, a list
     of up to ``keep`` such results, best first, the first pairing of :func:`pair_paths`
@@ -194,16 +199,20 @@ def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None 
     got_all: list[tuple[float, int, tuple]] = []
     edges = _element_edges(elements)
     seen: set[frozenset] = set()
-    for n, marked in enumerate(pair_paths(x, elements, fixed_edges, edges)):
+    n = 0
+    for marked in pair_paths(x, elements, fixed_edges, edges):
         if frozenset(marked) in seen:  # pairings alike across a tree of elements
             continue
         seen.add(frozenset(marked))
-        got = _split(x, elements, marked, edges)
-        if got is None:  # pragma: no cover - parity makes it impossible
-            continue
-        if score is None and keep == 1:
-            return got
-        got_all.append((-np.inf if score is None else float(score(got[0], got[1])), n, got))
+        for push in (PUSH, PUSH_THIN) if score is not None else (PUSH,):
+            got = _split(x, elements, marked, edges, push)
+            if got is None:  # pragma: no cover - parity makes it impossible
+                continue
+            if score is None and keep == 1:
+                return got
+            got_all.append((-np.inf if score is None else float(score(got[0], got[1])), n,
+                            got))
+            n += 1
     if not got_all:
         return None if keep == 1 else []
     ranked = sorted(got_all, key=lambda t: (-t[0], t[1]))
@@ -216,7 +225,7 @@ def all_quads(x: np.ndarray, elements: list[list[int]], fixed_edges: set | None 
 
 
 def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]],
-           edges: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+           edges: dict, push: float = PUSH) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """:func:`all_quads` for one pairing's ``marked`` edges."""
     pts = [p for p in np.asarray(x, dtype=float)]
     mid: dict[tuple[int, int], int] = {}
@@ -241,7 +250,7 @@ def _split(x: np.ndarray, elements: list[list[int]], marked: set[tuple[int, int]
     for key in sorted(marked):
         p = 0.5 * (pts[key[0]] + pts[key[1]])
         if key in tri_side:
-            p = p + PUSH * (p - pts[tri_side[key]])
+            p = p + push * (p - pts[tri_side[key]])
         mid[key] = len(pts)
         pts.append(p)
 

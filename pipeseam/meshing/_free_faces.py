@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["surface_uv", "gap_sizes", "ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
-           "face_quads", "four_sided", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
+           "face_quads", "four_sided", "gmsh_order", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "curve_end_at", "improve_faces", "repaired", "smoothed"]
 
 #: gmsh element type numbers.
@@ -627,35 +627,65 @@ LAPLACE_PASSES, CLIMB_PASSES = 60, 20
 WORST_QUADS = 40
 
 
-def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """gmsh's minSICN of linear quads ``p`` (..., 4, 3), made negative as well where a
-    quad is flipped against the surface's ``normal`` (broadcast to (..., 3)).
+def _rotation_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) for each of the four node orders
+    that start at a corner (..., 4: order ``r`` starts at corner ``r - 1``), made
+    negative where that order's reference normal points against the surface's
+    ``normal`` (broadcast to (..., 3)).
 
     gmsh rates a quad by its corners: at corner ``k``, with edges ``a`` and ``b``,
     ``2 |a x b| / (|a|^2 + |b|^2)``, negative where ``a x b`` points against the normal of
-    the triangle of the quad's first three nodes (its reference normal; checked against
+    the triangle of the quad's first three nodes (checked against
     ``getElementQualities`` on random twisted and non-convex quads, equal to rounding).
-    A non-planar quad on a curved face is so rated by the corners in their own planes,
-    not by their shadows in the surface's tangent plane: a corner that is straight in
-    the tangent plane but bends along a coarse curve can be reflex in gmsh's sense."""
-    a_all = [p[..., (k + 1) % 4, :] - p[..., k, :] for k in range(4)]
-    b_all = [p[..., k - 1, :] - p[..., k, :] for k in range(4)]
-    c_all = [np.cross(a, b) for a, b in zip(a_all, b_all, strict=True)]
-    ref = c_all[1]  # (p2 - p1) x (p0 - p1): the normal of the triangle p0 p1 p2
-    flipped = (ref * normal).sum(-1) < 0
-    worst = None
-    for a, b, c in zip(a_all, b_all, c_all, strict=True):
-        q = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1),
-                                                       1e-300)
-        q = np.where(((c * ref).sum(-1) < 0) | flipped, -q, q)
-        worst = q if worst is None else np.minimum(worst, q)
-    return worst
+    A non-planar quad on a curved face is so rated by its corners in their own planes,
+    not by their shadows in the surface's tangent plane, and the reference depends on
+    the node order: a thin quad at a cusp whose first three nodes are almost in a line
+    has a reference normal that can tilt anywhere."""
+    a = np.roll(p, -1, axis=-2) - p  # corner k: edges to k + 1 and to k - 1
+    b = np.roll(p, 1, axis=-2) - p
+    c = np.cross(a, b)
+    m = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
+    agree = np.einsum("...kd,...rd->...kr", c, c) >= 0  # corner k against reference r
+    worst = np.where(agree, m[..., :, None], -m[..., :, None]).min(axis=-2)
+    facing = (c * np.asarray(normal)[..., None, :]).sum(-1) >= 0
+    return np.where(facing, worst, -np.abs(worst))
+
+
+def _pair_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """For the two pairs of opposite corners of quads ``p`` (..., 4, 3), corners 1 and 3
+    then 0 and 2 (..., 2): the lesser of gmsh's minSICN with either corner of the pair as
+    the reference (:func:`_rotation_quality`).  A quad written from corner 0 (or 1) has
+    the first corner of its pair as gmsh's reference, and the second once gmsh reverses
+    the face's elements (swaps their second and fourth nodes, as it does when it finds a
+    face's mesh facing against the surface): so the pair's rate holds either way (a
+    sliver's one quad of the cylinder block went from 0.08 to -0.38 so)."""
+    r = _rotation_quality(p, normal)
+    return np.stack([np.minimum(r[..., 1], r[..., 3]), np.minimum(r[..., 0], r[..., 2])],
+                    axis=-1)
+
+
+def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) written in their best node order
+    (:func:`gmsh_order`), in either orientation, negative where a quad is flipped against
+    the surface's ``normal`` (:func:`_pair_quality`)."""
+    return _pair_quality(p, normal).max(axis=-1)
 
 
 def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Each quad's gmsh minSICN, negative also where the quad is flipped against the
-    surface's ``normal`` (one vector, or one per quad); :func:`_corner_quality`."""
+    """Each quad's gmsh minSICN in its best node order, negative also where the quad is
+    flipped against the surface's ``normal`` (one vector, or one per quad);
+    :func:`_corner_quality`."""
     return _corner_quality(x[quads], np.asarray(normal, dtype=float))
+
+
+def gmsh_order(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """``quads`` (rows of ``x``) each turned to start at corner 0 or 1, whichever pair of
+    reference corners gmsh rates it best with (:func:`_pair_quality`): the same
+    elements, rated by gmsh at least as :func:`quad_quality` rates them, in this
+    orientation and reversed."""
+    quads = np.asarray(quads, dtype=np.int64)
+    start = _pair_quality(x[quads], np.asarray(normal, dtype=float)).argmax(axis=-1)
+    return np.take_along_axis(quads, (np.arange(4)[None, :] + start[:, None]) % 4, axis=1)
 
 
 #: The eight directions of a step of :func:`_climb` in a tangent plane (e1, e2).
@@ -914,7 +944,7 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True, mend: bool = True
         start_q = float(quad_quality(x0, qi, normal(x0[qi].mean(1))).min())
         if after_q <= start_q + 1e-6:
             continue
-        _write_face(gmsh, s, tags, x2, q1, interior, list(map(int, etags[0])))
+        _write_face(gmsh, s, tags, x2, q1, interior, list(map(int, etags[0])), normal)
         after = score_face(gmsh, s)
         if after.min_sicn > before.min_sicn and after.no_inverted and after.no_triangles:
             out[s] = (before.min_sicn, after.min_sicn)
@@ -1064,10 +1094,13 @@ def _curve_edges(gmsh, s: int, row: dict[int, int]) -> set[tuple[int, int]]:
 
 
 def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray,
-                interior: np.ndarray, etags: list[int]) -> None:
+                interior: np.ndarray, etags: list[int], normal) -> None:
     """Replace surface ``s``'s mesh by ``quads`` (rows of ``x``; the first ``len(tags)``
-    rows are the nodes ``tags``, the rest new); the ``interior`` rows are the surface's
-    own nodes, written with their parametric coordinates."""
+    rows are the nodes ``tags``, the rest new), each written in the node order gmsh
+    rates best (:func:`gmsh_order`; ``normal(points)``: the surface's normals); the
+    ``interior`` rows are the surface's own nodes, written with their parametric
+    coordinates."""
+    quads = gmsh_order(x, quads, normal(x[quads].mean(1)))
     new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
                      + np.arange(len(x) - len(tags))].astype(np.int64)
     rows = np.flatnonzero(interior)
@@ -1203,10 +1236,12 @@ def _quads_only_face(gmsh, s: int, floor: float | None, reference: float | None 
     x2, q2, interior = max((_finished(x1, q1, changed, inner_rows, fixed, normal, project,
                                       planar) for x1, q1, changed in got),
                            key=lambda t: score(t[0], t[1]))
-    _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))))
+    _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))),
+                normal)
     after = score_face(gmsh, s)
-    if after.no_inverted and after.no_triangles and after.min_sicn >= max(
-            0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor)):
+    need = 0.0 if _corner_limited(gmsh, s, h) else max(
+        0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor))
+    if after.no_inverted and after.no_triangles and after.min_sicn >= need:
         entry.update(min_sicn_after=after.min_sicn, kept=True)
         return entry
     entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"
@@ -1257,3 +1292,19 @@ def _smooth_near(x: np.ndarray, quads: np.ndarray, seed: np.ndarray, movable: np
 #: :func:`quads_only` keeps a face's new all-quad mesh when its minSICN is at least this
 #: fraction of the old mesh's (triangles included).
 KEEP_OF_BEFORE = 0.5
+
+#: ... or, on a face with a corner whose bound (:mod:`pipeseam.meshing._corners`: the
+#: sine of its angle) is below this, when nothing is inverted: no mesh of that face
+#: rates much above nothing, and quads only, nothing inverted come first (the racor's
+#: thread flank, a lens between two helices meeting at 2 degrees: 26 triangles at
+#: minSICN 0.045, or all quads at 0.013, gmsh alone -0.07).
+CORNER_LIMITED = 0.1
+
+
+def _corner_limited(gmsh, s: int, h: float) -> bool:
+    """Whether surface ``s`` has a corner bounding its minSICN below
+    :data:`CORNER_LIMITED` (corners probed ``h`` along its curves)."""
+    from pipeseam.meshing._corners import corner_bound
+
+    uses = {c: k for c, k in curve_uses(gmsh, s).items() if not degenerate(gmsh, c, h)}
+    return corner_bound(gmsh, s, h, uses)[1] < CORNER_LIMITED

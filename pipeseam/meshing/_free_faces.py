@@ -1297,7 +1297,8 @@ KEEP_OF_BEFORE = 0.5
 #: sine of its angle) is below this, when nothing is inverted: no mesh of that face
 #: rates much above nothing, and quads only, nothing inverted come first (the racor's
 #: thread flank, a lens between two helices meeting at 2 degrees: 26 triangles at
-#: minSICN 0.045, or all quads at 0.013, gmsh alone -0.07).
+#: minSICN 0.045, or all quads at 0.013 with :data:`~pipeseam.meshing._all_quads.PUSH`
+#: alone; gmsh alone -0.07).
 CORNER_LIMITED = 0.1
 
 

@@ -1239,9 +1239,9 @@ def _quads_only_face(gmsh, s: int, floor: float | None, reference: float | None 
     _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))),
                 normal)
     after = score_face(gmsh, s)
-    need = 0.0 if _corner_limited(gmsh, s, h) else max(
-        0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor))
-    if after.no_inverted and after.no_triangles and after.min_sicn >= need:
+    need = max(0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor))
+    if after.no_inverted and after.no_triangles and (
+            after.min_sicn >= need or _corner_limited(gmsh, s, h)):
         entry.update(min_sicn_after=after.min_sicn, kept=True)
         return entry
     entry["why"] = (f"all quads: minSICN {after.min_sicn:.3f}"

@@ -29,6 +29,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from pipeseam.meshing.quality import quad_quality
+
 __all__ = ["DETOUR", "MAX_DENSE", "MERGE_FLOOR", "PUSH", "PUSH_THIN", "SMALL", "all_quads",
            "pair_paths"]
 
@@ -39,7 +41,7 @@ __all__ = ["DETOUR", "MAX_DENSE", "MERGE_FLOOR", "PUSH", "PUSH_THIN", "SMALL", "
 #: band between them (the racor's thread flank, curves meeting at 2 degrees).
 PUSH, PUSH_THIN = 0.25, 0.05
 
-#: Two triangles whose union is a quad of least corner quality below this are paired
+#: Two triangles whose union is a quad of quality (against its own normal) below this are paired
 #: by another path first (a path across their common edge costs :data:`DETOUR` times
 #: more); the plain pairing is tried as well, and the better kept.
 MERGE_FLOOR, DETOUR = 0.3, 100.0
@@ -122,8 +124,9 @@ def _graph(w: np.ndarray, d: np.ndarray, n: int):
 def _poor_merges(x: np.ndarray, elements: list[list[int]], d: np.ndarray, k: np.ndarray
                  ) -> np.ndarray:
     """For each dual edge ``d`` (across mesh edge ``k``): whether it joins two triangles
-    whose union is a poor quad (least corner quality below :data:`MERGE_FLOOR`: two
-    triangles at a straight boundary make a flat corner there)."""
+    whose union is a poor quad (:func:`~pipeseam.meshing.quality.quad_quality` against its
+    own normal below :data:`MERGE_FLOOR`: two triangles at a straight boundary make a
+    flat corner there)."""
     bad = np.zeros(len(d), dtype=bool)
     for r, (a, b) in enumerate(d.tolist()):
         e1, e2 = elements[a], elements[b]
@@ -134,15 +137,9 @@ def _poor_merges(x: np.ndarray, elements: list[list[int]], d: np.ndarray, k: np.
         q = next(c for c in e2 if c not in (u, v))
         # e1 runs u -> v or v -> u; the quad goes p, u, q, v in e1's orientation
         i = e1.index(p)
-        quad = [p, e1[(i + 1) % 3], q, e1[(i + 2) % 3]]
-        c = x[quad]
-        nrm = np.cross(c[2] - c[0], c[3] - c[1])
-        worst = np.inf
-        for j in range(4):
-            s, t = c[(j + 1) % 4] - c[j], c[j - 1] - c[j]
-            worst = min(worst, 2 * float(np.cross(s, t) @ nrm) / max(
-                float(np.linalg.norm(nrm)) * float(s @ s + t @ t), 1e-300))
-        bad[r] = worst < MERGE_FLOOR
+        quad = np.array([[p, e1[(i + 1) % 3], q, e1[(i + 2) % 3]]])
+        c = x[quad[0]]
+        bad[r] = quad_quality(x, quad, np.cross(c[2] - c[0], c[3] - c[1]))[0] < MERGE_FLOOR
     return bad
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeseam.meshing._free_faces import curve_end_at
+from pipeseam.meshing._free_faces import curve_end_at, curve_uses, degenerate
 
 __all__ = ["corner_bound"]
 
@@ -37,12 +37,12 @@ def _probe(gmsh, c: int, p: np.ndarray, dist: float) -> np.ndarray | None:
     return np.asarray(gmsh.model.getValue(1, c, [t]))
 
 
-def corner_bound(gmsh, s: int, size: float, curves: dict[int, int]) -> tuple[float, float]:
+def corner_bound(gmsh, s: int, size: float) -> tuple[float, float]:
     """The smallest interior corner angle of surface ``s`` (degrees; 180 where it has
-    no corner) and the minSICN bound it sets (``sin`` of it below 90 degrees, else 1).
-
-    ``curves``: the surface's curves and how often its boundary uses each
-    (:func:`pipeseam.meshing._free_faces.curve_uses`), degenerate ones left out."""
+    no corner) and the minSICN bound it sets (``sin`` of it below 90 degrees, else 1),
+    over its curves (:func:`~pipeseam.meshing._free_faces.curve_uses`) but the
+    degenerate ones (a cone's apex)."""
+    curves = {c: k for c, k in curve_uses(gmsh, s).items() if not degenerate(gmsh, c, size)}
     ends: dict[int, list[int]] = {}
     for c, k in curves.items():
         for _, p in gmsh.model.getBoundary([(1, c)], oriented=False):
@@ -65,3 +65,4 @@ def corner_bound(gmsh, s: int, size: float, curves: dict[int, int]) -> tuple[flo
         least = min(least, angle)
     bound = float(np.sin(np.radians(least))) if least < 90.0 else 1.0
     return least, bound
+

@@ -41,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeseam.meshing.quality import _corner_quality, gmsh_order, quad_quality
+
 __all__ = ["surface_uv", "gap_sizes", "ALTERNATIVES", "APEX_ALGORITHM", "has_apex", "quads_only", "TRANSFINITE", "FaceScore", "curve_uses", "even_boundary_counts",
            "face_quads", "four_sided", "gmsh_order", "quad_quality", "refined_curves", "remesh_bad_faces", "rings", "score_face",
            "curve_end_at", "improve_faces", "repaired", "smoothed"]
@@ -627,67 +629,6 @@ LAPLACE_PASSES, CLIMB_PASSES = 60, 20
 WORST_QUADS = 40
 
 
-def _rotation_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) for each of the four node orders
-    that start at a corner (..., 4: order ``r`` starts at corner ``r - 1``), made
-    negative where that order's reference normal points against the surface's
-    ``normal`` (broadcast to (..., 3)).
-
-    gmsh rates a quad by its corners: at corner ``k``, with edges ``a`` and ``b``,
-    ``2 |a x b| / (|a|^2 + |b|^2)``, negative where ``a x b`` points against the normal of
-    the triangle of the quad's first three nodes (checked against
-    ``getElementQualities`` on random twisted and non-convex quads, equal to rounding).
-    A non-planar quad on a curved face is so rated by its corners in their own planes,
-    not by their shadows in the surface's tangent plane, and the reference depends on
-    the node order: a thin quad at a cusp whose first three nodes are almost in a line
-    has a reference normal that can tilt anywhere."""
-    a = np.roll(p, -1, axis=-2) - p  # corner k: edges to k + 1 and to k - 1
-    b = np.roll(p, 1, axis=-2) - p
-    c = np.cross(a, b)
-    m = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
-    agree = np.einsum("...kd,...rd->...kr", c, c) >= 0  # corner k against reference r
-    worst = np.where(agree, m[..., :, None], -m[..., :, None]).min(axis=-2)
-    facing = (c * np.asarray(normal)[..., None, :]).sum(-1) >= 0
-    return np.where(facing, worst, -np.abs(worst))
-
-
-def _pair_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """For the two pairs of opposite corners of quads ``p`` (..., 4, 3), corners 1 and 3
-    then 0 and 2 (..., 2): the lesser of gmsh's minSICN with either corner of the pair as
-    the reference (:func:`_rotation_quality`).  A quad written from corner 0 (or 1) has
-    the first corner of its pair as gmsh's reference, and the second once gmsh reverses
-    the face's elements (swaps their second and fourth nodes, as it does when it finds a
-    face's mesh facing against the surface): so the pair's rate holds either way (a
-    sliver's one quad of the cylinder block went from 0.08 to -0.38 so)."""
-    r = _rotation_quality(p, normal)
-    return np.stack([np.minimum(r[..., 1], r[..., 3]), np.minimum(r[..., 0], r[..., 2])],
-                    axis=-1)
-
-
-def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) written in their best node order
-    (:func:`gmsh_order`), in either orientation, negative where a quad is flipped against
-    the surface's ``normal`` (:func:`_pair_quality`)."""
-    return _pair_quality(p, normal).max(axis=-1)
-
-
-def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Each quad's gmsh minSICN in its best node order, negative also where the quad is
-    flipped against the surface's ``normal`` (one vector, or one per quad);
-    :func:`_corner_quality`."""
-    return _corner_quality(x[quads], np.asarray(normal, dtype=float))
-
-
-def gmsh_order(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """``quads`` (rows of ``x``) each turned to start at corner 0 or 1, whichever pair of
-    reference corners gmsh rates it best with (:func:`_pair_quality`): the same
-    elements, rated by gmsh at least as :func:`quad_quality` rates them, in this
-    orientation and reversed."""
-    quads = np.asarray(quads, dtype=np.int64)
-    start = _pair_quality(x[quads], np.asarray(normal, dtype=float)).argmax(axis=-1)
-    return np.take_along_axis(quads, (np.arange(4)[None, :] + start[:, None]) % 4, axis=1)
-
-
 #: The eight directions of a step of :func:`_climb` in a tangent plane (e1, e2).
 _DIRS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [1, -1], [-1, 1], [-1, -1]],
                  dtype=float)
@@ -944,7 +885,7 @@ def improve_faces(gmsh, faces: list[int], curved: bool = True, mend: bool = True
         start_q = float(quad_quality(x0, qi, normal(x0[qi].mean(1))).min())
         if after_q <= start_q + 1e-6:
             continue
-        _write_face(gmsh, s, tags, x2, q1, interior, list(map(int, etags[0])), normal)
+        _write_face(gmsh, s, tags, x2, q1, interior, list(map(int, etags[0])), nq)
         after = score_face(gmsh, s)
         if after.min_sicn > before.min_sicn and after.no_inverted and after.no_triangles:
             out[s] = (before.min_sicn, after.min_sicn)
@@ -1094,13 +1035,13 @@ def _curve_edges(gmsh, s: int, row: dict[int, int]) -> set[tuple[int, int]]:
 
 
 def _write_face(gmsh, s: int, tags: np.ndarray, x: np.ndarray, quads: np.ndarray,
-                interior: np.ndarray, etags: list[int], normal) -> None:
+                interior: np.ndarray, etags: list[int], normals: np.ndarray) -> None:
     """Replace surface ``s``'s mesh by ``quads`` (rows of ``x``; the first ``len(tags)``
     rows are the nodes ``tags``, the rest new), each written in the node order gmsh
-    rates best (:func:`gmsh_order`; ``normal(points)``: the surface's normals); the
-    ``interior`` rows are the surface's own nodes, written with their parametric
-    coordinates."""
-    quads = gmsh_order(x, quads, normal(x[quads].mean(1)))
+    rates best (:func:`gmsh_order`; ``normals``: the surface's, one per quad or one for
+    all); the ``interior`` rows are the surface's own nodes, written with their
+    parametric coordinates."""
+    quads = gmsh_order(x, quads, normals)
     new_tags = np.r_[tags, gmsh.model.mesh.getMaxNodeTag() + 1
                      + np.arange(len(x) - len(tags))].astype(np.int64)
     rows = np.flatnonzero(interior)
@@ -1221,10 +1162,12 @@ def _quads_only_face(gmsh, s: int, floor: float | None, reference: float | None 
     fixed = _curve_edges(gmsh, s, row)
     n_nodes, n0 = normal(x0), len(x0)
 
-    def score(y, q, n_nodes=n_nodes, n0=n0):
+    def quad_normals(q, n_nodes=n_nodes, n0=n0):
         old = q < n0  # every quad keeps a node of the old mesh
-        nq = (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
-        return quad_quality(y, q, nq).min()
+        return (n_nodes[np.where(old, q, 0)] * old[..., None]).sum(1)
+
+    def score(y, q):
+        return quad_quality(y, q, quad_normals(q)).min()
 
     got = all_quads(x0, elements, fixed, score, keep=candidates)
     if candidates == 1 and got is not None:
@@ -1237,7 +1180,7 @@ def _quads_only_face(gmsh, s: int, floor: float | None, reference: float | None 
                                       planar) for x1, q1, changed in got),
                            key=lambda t: score(t[0], t[1]))
     _write_face(gmsh, s, tags, x2, q2, interior, list(map(int, np.concatenate(etags))),
-                normal)
+                quad_normals(q2))
     after = score_face(gmsh, s)
     need = max(0.0, min(KEEP_OF_BEFORE * ref, ref if floor is None else floor))
     if after.no_inverted and after.no_triangles and (
@@ -1307,5 +1250,4 @@ def _corner_limited(gmsh, s: int, h: float) -> bool:
     :data:`CORNER_LIMITED` (corners probed ``h`` along its curves)."""
     from pipeseam.meshing._corners import corner_bound
 
-    uses = {c: k for c, k in curve_uses(gmsh, s).items() if not degenerate(gmsh, c, h)}
-    return corner_bound(gmsh, s, h, uses)[1] < CORNER_LIMITED
+    return corner_bound(gmsh, s, h)[1] < CORNER_LIMITED

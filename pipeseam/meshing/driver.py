@@ -274,14 +274,12 @@ def _corner_limits(gmsh, faces: list[dict], h: float) -> list[dict]:
     with corners under :data:`CORNER_NOTE_DEG`, as ``{"index", "corner_deg",
     "sicn_bound", "min_sicn"}``."""
     from pipeseam.meshing._corners import corner_bound
-    from pipeseam.meshing._free_faces import curve_uses, degenerate
 
     out = []
     for f in faces:
         angle, bound = 180.0, 1.0
         for t in f["surfaces"]:
-            uses = {c: k for c, k in curve_uses(gmsh, t).items() if not degenerate(gmsh, c, h)}
-            a, b = corner_bound(gmsh, t, h, uses)
+            a, b = corner_bound(gmsh, t, h)
             angle, bound = min(angle, a), min(bound, b)
         f["corner_deg"], f["sicn_bound"] = round(angle, 2), round(bound, 4)
         if angle < CORNER_NOTE_DEG:

@@ -15,10 +15,12 @@ __all__ = [
     "edge_use_counts",
     "element_edges",
     "face_axis_field",
+    "gmsh_order",
     "irregular_interior",
     "node_axis_on_edges",
     "parameter_axis",
     "oriented_blocks",
+    "quad_quality",
     "quality_stats",
 ]
 
@@ -231,3 +233,64 @@ def axis_alignment(nodes: np.ndarray, edges: np.ndarray, edge_axis: np.ndarray) 
         if (~axial).any() else None,
         "axial_share": round(float(axial.mean()), 4),
     }
+
+
+def _rotation_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) for each of the four node orders
+    that start at a corner (..., 4: order ``r`` starts at corner ``r - 1``), made
+    negative where that order's reference normal points against the surface's
+    ``normal`` (broadcast to (..., 3)).
+
+    gmsh rates a quad by its corners: at corner ``k``, with edges ``a`` and ``b``,
+    ``2 |a x b| / (|a|^2 + |b|^2)``, negative where ``a x b`` points against the normal of
+    the triangle of the quad's first three nodes (checked against
+    ``getElementQualities`` on random twisted and non-convex quads, equal to rounding).
+    A non-planar quad on a curved face is so rated by its corners in their own planes,
+    not by their shadows in the surface's tangent plane, and the reference depends on
+    the node order: a thin quad at a cusp whose first three nodes are almost in a line
+    has a reference normal that can tilt anywhere."""
+    a = np.roll(p, -1, axis=-2) - p  # corner k: edges to k + 1 and to k - 1
+    b = np.roll(p, 1, axis=-2) - p
+    c = np.cross(a, b)
+    m = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
+    agree = np.einsum("...kd,...rd->...kr", c, c) >= 0  # corner k against reference r
+    worst = np.where(agree, m[..., :, None], -m[..., :, None]).min(axis=-2)
+    facing = (c * np.asarray(normal)[..., None, :]).sum(-1) >= 0
+    return np.where(facing, worst, -np.abs(worst))
+
+
+def _pair_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """For the two pairs of opposite corners of quads ``p`` (..., 4, 3), corners 1 and 3
+    then 0 and 2 (..., 2): the lesser of gmsh's minSICN with either corner of the pair as
+    the reference (:func:`_rotation_quality`).  A quad written from corner 0 (or 1) has
+    the first corner of its pair as gmsh's reference, and the second once gmsh reverses
+    the face's elements (swaps their second and fourth nodes, as it does when it finds a
+    face's mesh facing against the surface): so the pair's rate holds either way (a
+    sliver's one quad of the cylinder block went from 0.08 to -0.38 so)."""
+    r = _rotation_quality(p, normal)
+    return np.stack([np.minimum(r[..., 1], r[..., 3]), np.minimum(r[..., 0], r[..., 2])],
+                    axis=-1)
+
+
+def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """gmsh's minSICN of linear quads ``p`` (..., 4, 3) written in their best node order
+    (:func:`gmsh_order`), in either orientation, negative where a quad is flipped against
+    the surface's ``normal`` (:func:`_pair_quality`)."""
+    return _pair_quality(p, normal).max(axis=-1)
+
+
+def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Each quad's gmsh minSICN in its best node order, negative also where the quad is
+    flipped against the surface's ``normal`` (one vector, or one per quad);
+    :func:`_corner_quality`."""
+    return _corner_quality(x[quads], np.asarray(normal, dtype=float))
+
+
+def gmsh_order(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """``quads`` (rows of ``x``) each turned to start at corner 0 or 1, whichever pair of
+    reference corners gmsh rates it best with (:func:`_pair_quality`): the same
+    elements, rated by gmsh at least as :func:`quad_quality` rates them, in this
+    orientation and reversed."""
+    quads = np.asarray(quads, dtype=np.int64)
+    start = _pair_quality(x[quads], np.asarray(normal, dtype=float)).argmax(axis=-1)
+    return np.take_along_axis(quads, (np.arange(4)[None, :] + start[:, None]) % 4, axis=1)

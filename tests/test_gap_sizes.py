@@ -11,6 +11,8 @@ and no worse than gmsh alone on the same model and size.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -70,3 +72,37 @@ def test_plate_with_hole_near_its_edge_all_quads_and_better_than_at_the_size():
     assert sum(ours.report["faces"][i]["loops"] == 2 for i in narrow) == 2
     assert any("meshed finer" in n for n in ours.report["notes"])
     assert alone.report["free_faces"]["narrow_gaps"] == []
+
+
+@pytest.mark.parametrize("thickness", [4.0, 20.0])
+def test_hole_near_the_edge_finer_round_its_wall_whose_quads_stay_square(thickness):
+    """The same plate, 4 and 20 thick, at size 5: the hole's wall is a pipe patch, so its
+    rim's count is shared by both of the plate's faces and by the wall.  The rim takes
+    the web's gap, but not below half the size (``PIPE_GAP_REFINE``): at least
+    2 pi 5 / 2.5 = 12.6 elements round it, 12 rounded (8 at the size); the wall's cuts
+    are then made finer too, so that its quads stay within 1.25 of square
+    (``PIPE_GAP_ASPECT``: minSICN 2 * 1.25 / (1 + 1.25^2) = 0.976 for a rectangle; its
+    chords are flat)."""
+    cq = pytest.importorskip("cadquery")
+    from pipeseam.meshing import mesh
+    from pipeseam.meshing.driver import PIPE_GAP_ASPECT, PIPE_GAP_REFINE
+
+    g, h, r = 0.5, 5.0, 5.0
+    plate = (cq.Workplane("XY").box(100, 40, thickness).faces(">Z").workplane()
+             .center(-20, 20 - g - r).hole(2 * r)).val().wrapped
+    ours = mesh(plate, size=h)
+    pipe = [f["index"] for f in ours.report["faces"] if f["role"] == "pipe"]
+    assert len(pipe) == 1
+    wall = [s for s in ours.surfaces if s.input_face == pipe[0]]
+    nodes = np.unique(np.vstack([s.quads for s in wall]))
+    z = ours.nodes[nodes, 2]
+    rim = np.sum(np.abs(z - z.max()) < 1e-6 * h)
+    assert rim >= math.floor(2 * math.pi * r / (h / PIPE_GAP_REFINE)), rim  # rounded
+    a = PIPE_GAP_ASPECT
+    wall_q = np.concatenate([s.quality for s in wall])
+    assert wall_q.min() >= 2 * a / (1 + a * a) - 0.01, wall_q.min()
+    q = np.concatenate([s.quality for s in ours.surfaces])
+    assert all(len(s.triangles) == 0 for s in ours.surfaces) and ours.report["conforming"]
+    assert q.min() > 2 * g * h / (g * g + h * h) + 0.05, q.min()
+    alone = mesh(plate, size=h, structured=False)
+    assert q.min() >= np.concatenate([s.quality for s in alone.surfaces]).min(), q.min()

@@ -625,7 +625,8 @@ def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int,
                       st: _Settings, ring: dict | None = None,
                       gaps: dict[int, float] | None = None,
                       spans: dict[int, list[float]] | None = None,
-                      fewest: dict[int, tuple[int, int]] | None = None
+                      fewest: dict[int, tuple[int, int]] | None = None,
+                      pipe_gaps: dict[int, float] | None = None
                       ) -> tuple[dict[int, int], list[dict], dict]:
     """:func:`_solve_patch_counts` with the four-sided other faces ``quads`` made
     transfinite too and the unseamed annuli ``ring`` given equal loops, else (no
@@ -634,11 +635,11 @@ def _solve_with_quads(sides: dict, quads: dict, lengths: dict, inp_of: dict[int,
     extra = {**(ring or {}), **quads}
     if extra:
         counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, extra, gaps, spans,
-                                             fewest)
+                                             fewest, pipe_gaps)
         if counts:
             return counts, raised, quads
     counts, raised = _solve_patch_counts(sides, lengths, inp_of, st, None, gaps, spans,
-                                         fewest)
+                                         fewest, pipe_gaps)
     return counts, raised, {}
 
 
@@ -655,17 +656,120 @@ def _narrowed(gmsh, faces: list[int], gaps: dict[int, float], h: float) -> dict[
     return out
 
 
+#: A pipe patch's loops take a gap's finer size (:func:`_off_pipes`) down to the size
+#: over this (with :func:`_squarer`, at most this squared times its elements).
+PIPE_GAP_REFINE = 2.0
+
+#: :func:`_squarer` keeps a pipe patch's quads within this aspect ratio: gmsh's minSICN
+#: of a rectangle whose sides are a and b is 2ab / (a² + b²), 0.98 at this ratio.
+PIPE_GAP_ASPECT = 1.25
+
+
 def _off_pipes(gaps: dict[int, float], pipes: list, quads: list) -> dict[int, float]:
     """``gaps`` without the curves whose counts reach a pipe patch through opposite sides
     of transfinite faces (a tube's end annulus, thinner than the size: finer round it, the
-    pipe's quads would be long and thin instead)."""
+    pipe's quads would be long and thin instead); but see :func:`_pipe_gaps`."""
+    parent, find, on_pipes = _pipe_classes(pipes, quads)
+    return {c: g for c, g in gaps.items() if c not in parent or find(c) not in on_pipes}
+
+
+def _pipe_classes(pipes: list, quads: list):
+    """Union-find over the curves of ``pipes`` and ``quads`` linked through opposite sides
+    (its parent map and find) and the roots of the classes on pipe patches."""
     parent, find = union_find()
     for p in pipes + quads:
         for a, b in ((0, 2), (1, 3)):
             for c in p.sides[a] + p.sides[b]:
                 parent[find(c)] = find(p.sides[a][0])
-    on_pipes = {find(c) for p in pipes for side in p.sides for c in side}
-    return {c: g for c, g in gaps.items() if c not in parent or find(c) not in on_pipes}
+    return parent, find, {find(c) for p in pipes for side in p.sides for c in side}
+
+
+def _pipe_gaps(pipes: list, quads: list, h: float, free: dict[int, float]
+               ) -> dict[int, float]:
+    """Finer sizes for the classes of curves that :func:`_off_pipes` leaves out, from
+    ``free``, the gaps measured on the faces meshed unstructured only (not on the rings
+    and four-sided faces, whose one element across fits any gap): a class of opposite
+    sides that reaches a pipe patch takes its members' least gap, but not below ``h /``
+    :data:`PIPE_GAP_REFINE`, and :func:`_squarer` then keeps the patches' quads near
+    square (a plate's holes near the plate's edge: their chords, as long as the size,
+    faced the edge's fine elements across the web, and the quads between them came out
+    at minSICN 0.29)."""
+    parent, find, on_pipes = _pipe_classes(pipes, quads)
+    least: dict[int, float] = {}
+    for c, g in free.items():
+        if c in parent and find(c) in on_pipes:
+            g = max(g, h / PIPE_GAP_REFINE)
+            least[find(c)] = min(least.get(find(c), g), g)
+    # whole classes: the pieces of loops that face each other along a patch stay aligned
+    return {c: least[find(c)] for c in list(parent) if find(c) in least}
+
+
+#: Counts solved again at most so often for :func:`_squarer`.
+SQUARE_ROUNDS = 4
+
+
+def _squarer(sides: dict, counts: dict[int, int], before: dict[int, int],
+             lengths: dict[int, float], h: float) -> dict[int, float]:
+    """Finer sizes for the curves of the pipe patches whose quads ``counts`` make more
+    than :data:`PIPE_GAP_ASPECT` times longer one way than the other and longer so than
+    the counts ``before`` the gaps of :func:`_pipe_gaps` did (those made the other way
+    finer): for the long way's sides, the element length whose count gives that aspect
+    ratio, or the one before (counts are rounded: a side 1.4 times a size gets one
+    element, not two)."""
+    out: dict[int, float] = {}
+    for ps in sides.values():
+        if not all(ps.sides):
+            continue
+        span = [sum(lengths[c] for c in side) for side in ps.sides]
+
+        def elements(n, ps=ps, span=span):
+            return [span[k] / max(1, sum(n.get(c, 1) for c in side))
+                    for k, side in enumerate(ps.sides)]
+
+        el, el0 = elements(counts), elements(before)
+        for k in (0, 1):
+            across = (k + 1, (k + 3) % 4)
+            fine, fine0 = min(el[j] for j in across), min(el0[j] for j in across)
+            if fine >= fine0 * (1 - 1e-9):
+                continue  # not made finer across
+            ratio = max(PIPE_GAP_ASPECT, max(el0[k], el0[k + 2]) / fine0)
+            if max(el[k], el[k + 2]) <= ratio * fine * (1 + 1e-6):
+                continue
+            for j in (k, k + 2):
+                n = math.ceil(span[j] / (ratio * fine))
+                for c in ps.sides[j]:
+                    out[c] = min(out.get(c, h), 0.999 * span[j] / n)
+    return out
+
+
+def _solve_finer(sides: dict, quads: dict, lengths: dict, inp_of: dict[int, int],
+                 st: _Settings, ring: dict, gaps: dict[int, float], spans: dict, fewest: dict,
+                 pipe_gaps: dict[int, float], h: float):
+    """:func:`_solve_with_quads`, then again with the finer sizes ``pipe_gaps``
+    (:func:`_pipe_gaps`) made finer by :func:`_squarer` until its quads are near square
+    (at most :data:`SQUARE_ROUNDS` times).  Where a curve comes out with fewer elements
+    than the first time (``min_around``'s second solve, which the finer sizes can make
+    needless, had raised it), it keeps its count as a size; a solution with such a curve
+    is not taken.
+    Returns the counts, the raised faces, the four-sided faces kept and the sizes used."""
+    got = _solve_with_quads(sides, quads, lengths, inp_of, st, ring, gaps, spans, fewest)
+    if not pipe_gaps or not got[0]:
+        return (*got, {})
+    before, pipe_gaps, first = got[0], dict(pipe_gaps), got
+    for _ in range(SQUARE_ROUNDS):
+        finer = _solve_with_quads(sides, quads, lengths, inp_of, st, ring, gaps, spans,
+                                  fewest, pipe_gaps)
+        low = {c: 0.999 * lengths[c] / n for c, n in before.items()
+               if finer[0].get(c, n) < n and c in lengths}
+        more = low or _squarer(sides, finer[0], before, lengths, h)
+        more = {c: g for c, g in more.items() if g < pipe_gaps.get(c, h)}
+        got = finer if not low else got
+        if not more:
+            break
+        pipe_gaps.update(more)
+    if got is first:
+        return (*got, {})
+    return (*got, pipe_gaps)
 
 
 def _parallel_loops(gmsh, ps, spans: dict[int, list[float]]) -> bool:
@@ -688,18 +792,22 @@ def _parallel_loops(gmsh, ps, spans: dict[int, list[float]]) -> bool:
 def _solve_patch_counts(sides: dict, lengths: dict, inp_of: dict[int, int], st: _Settings,
                         quads: dict | None = None, gaps: dict[int, float] | None = None,
                         spans: dict[int, list[float]] | None = None,
-                        fewest: dict[int, tuple[int, int]] | None = None
+                        fewest: dict[int, tuple[int, int]] | None = None,
+                        pipe_gaps: dict[int, float] | None = None
                         ) -> tuple[dict[int, int], list[dict]]:
     """Node counts of the pipe patches' curves (and of the four-sided faces ``quads``),
     at least ``st.min_around`` around each pipe face, the curves of ``gaps`` at their
     sizes there; also the faces whose count around was raised (``{"index", "from",
     "to"}``).  ``spans``: curve -> lengths of the grid lines parallel to it
     (:func:`line_spans`); ``fewest``: surface -> fewest elements on its sides 0 and 2,
-    and 1 and 3 (``solve_counts(min_sides=...)``).
+    and 1 and 3 (``solve_counts(min_sides=...)``); ``pipe_gaps``: the sizes of
+    :func:`_pipe_gaps` (``gaps`` are taken :func:`_off_pipes`).
     """
     args = (list(sides.values()) + list((quads or {}).values()), lengths, st.size,
             st.min_elements, st.rule)
     gaps = _off_pipes(gaps or {}, list(sides.values()), list((quads or {}).values()))
+    for c, g in (pipe_gaps or {}).items():
+        gaps[c] = min(gaps.get(c, g), g)
     counts = solve_counts(*args, local_size=gaps, spans=spans, min_sides=fewest) or {}
     if not counts:
         return {}, []
@@ -806,14 +914,18 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
                    for ps in [*sides.values(), *free_quads.values(), *ring.values()]
                    for side in ps.sides for c in side}
         gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others}, h)
+        unstructured = [t for t in others if t not in ring and t not in free_quads]
+        pipe_gaps = _pipe_gaps(list(sides.values()), [*free_quads.values(), *ring.values()], h,
+                               gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in unstructured},
+                                         h))
         spans = line_spans(gmsh, [*sides.values(), *free_quads.values()], lengths)
         # one element across: free four-sided faces and annuli (not the disc caps'
         # blocks) either way, pipe bands between parallel plane loops along
         fewest = {**{t: (1, 1) for t in {*ring, *free_quads} - set(discs)},
                   **{t: (1, st.min_elements) for t, ps in sides.items()
                      if face_of[t] not in st.blocks and _parallel_loops(gmsh, ps, spans)}}
-        counts, raised, free_quads = _solve_with_quads(sides, free_quads, lengths, inp_of,
-                                                       st, ring, gaps, spans, fewest)
+        counts, raised, free_quads, pipe_gaps = _solve_finer(
+            sides, free_quads, lengths, inp_of, st, ring, gaps, spans, fewest, pipe_gaps, h)
         if not counts:
             sides = {}
         patches = [t for t in patches if t in sides]
@@ -827,7 +939,8 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         for c, n in {**free_counts, **counts}.items():
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
         used = {**{c: g for c, g in gaps.items() if c in free_counts},
-                **_off_pipes(gaps, list(sides.values()), [*free_quads.values(), *ring.values()])}
+                **_off_pipes(gaps, list(sides.values()), [*free_quads.values(), *ring.values()]),
+                **pipe_gaps}
         narrow = _narrowed(gmsh, others, used, h)
         grade_spokes(gmsh, {t: sides[t] for t in patches if face_of[t] in st.blocks}, counts,
                      st.spokes, 1e-3 * h)

@@ -913,11 +913,16 @@ def _mesh_in_session(gmsh, brep: Path, cents, areas, inp, role, patch, st: _Sett
         lengths = {c: gmsh.model.occ.getMass(1, c)
                    for ps in [*sides.values(), *free_quads.values(), *ring.values()]
                    for side in ps.sides for c in side}
-        gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others}, h)
-        unstructured = [t for t in others if t not in ring and t not in free_quads]
+        # measured apart on the faces meshed unstructured: only those reach the pipes
+        unstructured = {t: curve_uses(gmsh, t) for t in others
+                        if t not in ring and t not in free_quads}
+        free_gaps = gap_sizes(gmsh, unstructured, h)
+        gaps = gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in others
+                                if t not in unstructured}, h)
+        for c, g in free_gaps.items():
+            gaps[c] = min(gaps.get(c, g), g)
         pipe_gaps = _pipe_gaps(list(sides.values()), [*free_quads.values(), *ring.values()], h,
-                               gap_sizes(gmsh, {t: curve_uses(gmsh, t) for t in unstructured},
-                                         h))
+                               free_gaps)
         spans = line_spans(gmsh, [*sides.values(), *free_quads.values()], lengths)
         # one element across: free four-sided faces and annuli (not the disc caps'
         # blocks) either way, pipe bands between parallel plane loops along

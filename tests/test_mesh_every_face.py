@@ -22,7 +22,6 @@ from pipeseam.occ.tessellate import model_size  # noqa: E402
 BLOCK = Path(__file__).parent / "data" / "real" / "pyocc_cylinder_block.step"
 
 
-@pytest.mark.xdist_group("real_models")
 def test_slivers_are_meshed_and_the_block_conforms():
     shape = read_shape(BLOCK)
     res = mesh(shape, size=model_size(shape) / 60.0)

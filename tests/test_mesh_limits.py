@@ -103,7 +103,6 @@ def test_cusp_bounds_the_quality_by_almost_nothing():
         assert f["min_sicn"]["min"] < 0.3  # low indeed, as the bound warns
 
 
-@pytest.mark.xdist_group("real_models")
 def test_real_tight_elbow_meshed_unstructured():
     shape = read_shape(DATA / "fcl_pvc_elbow90_32mm.step")
     res = mesh(shape, size=model_size(shape) / 60.0)
@@ -124,7 +123,6 @@ def test_real_tight_elbow_meshed_unstructured():
     assert res.report["conforming"]
 
 
-@pytest.mark.xdist_group("real_models")
 def test_real_tight_elbow_at_the_default_size_unstructured_all_quads():
     """At the default size the tight bend's unstructured meshes all leave triangles
     (the best 0.48 with them); filled to quads (0.40) it beats its transfinite mesh

@@ -139,14 +139,19 @@ def test_disc_end_caps_no_worse_than_gmsh_alone():
         assert all(len(s.triangles) == 0 for s in ss) and sum(len(s.quads) for s in ss) == 40
 
 
+def _by_model(names):
+    """Params whose tests share a model's mesh (:func:`_real`, cached per worker) on one
+    xdist worker (``--dist loadgroup``), the models spread over the workers."""
+    return [pytest.param(n, marks=pytest.mark.xdist_group(f"real-{n}")) for n in names]
+
+
 @functools.lru_cache(maxsize=None)
 def _real(name: str):
     shape = read_shape(DATA / f"{name}.step")
     return mesh(shape, size=model_size(shape) / 60.0)
 
 
-@pytest.mark.xdist_group("real_models")
-@pytest.mark.parametrize("name", sorted(GMSH_ALONE_MIN))
+@pytest.mark.parametrize("name", _by_model(sorted(GMSH_ALONE_MIN)))
 def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     res = _real(name)
     nq, nt, q = _elements(res)
@@ -166,7 +171,6 @@ def test_real_model_all_quads_and_no_worse_than_gmsh_alone(name):
     assert _area(res) == pytest.approx(float(np.sum(_face_props(res.shape)[1])), rel=rel)
 
 
-@pytest.mark.xdist_group("real_models")
 @pytest.mark.parametrize("name", sorted(GMSH_ALONE_MIN_DEFAULT))
 def test_real_model_at_the_default_size_all_quads_and_no_worse_than_gmsh_alone(name):
     # the feature part was below gmsh alone here (0.18 against 0.21: a quad across the
@@ -179,8 +183,7 @@ def test_real_model_at_the_default_size_all_quads_and_no_worse_than_gmsh_alone(n
     assert res.report["conforming"]
 
 
-@pytest.mark.xdist_group("real_models")
-@pytest.mark.parametrize("name", sorted(WITH_TRIANGLES))
+@pytest.mark.parametrize("name", _by_model(sorted(WITH_TRIANGLES)))
 def test_real_model_with_triangles_meshed_and_no_worse_than_gmsh_alone(name):
     # the pneumatic cylinder crashed the process (gmsh 4.15, a segmentation fault) when
     # its poor cone patches were meshed again with Frontal-Delaunay for quads
@@ -213,7 +216,7 @@ def _duplicates(res, tol: float) -> int:
     return len(cKDTree(res.nodes[used]).query_pairs(tol))
 
 
-@pytest.mark.xdist_group("real_models")
+@pytest.mark.xdist_group("real-fcl_hvac_round_bend_reduction")
 def test_assembly_shared_face_carries_one_mesh():
     name = "fcl_hvac_round_bend_reduction"  # 4 solids: an elbow inside an insulation shell
     shape = read_shape(DATA / f"{name}.step")
@@ -279,7 +282,7 @@ def test_smoothing_moves_only_free_nodes_and_lifts_the_worst_quad():
     assert np.array_equal(y[~free], x[~free])
 
 
-@pytest.mark.xdist_group("real_models")
+@pytest.mark.xdist_group("real-trimesh_featuretype")
 def test_real_model_free_faces_mended_and_smoothed():
     # the worst quad of trimesh_featuretype (0.21) had three edges on a slot's boundary,
     # none of its nodes free to move: mended by splitting it and its neighbour again

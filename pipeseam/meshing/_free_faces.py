@@ -661,6 +661,7 @@ def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarra
         for n in q:
             at.setdefault(int(n), []).append(k)
     nq = normal if normal.ndim == 2 else np.broadcast_to(normal, (len(quads), 3))
+    local: dict[int, tuple] = {}
     for _ in range(passes):
         moved = False
         pq = quad_quality(x, quads, nq)
@@ -668,15 +669,18 @@ def _climb(x: np.ndarray, quads: np.ndarray, normal: np.ndarray, free: np.ndarra
         worst = np.argsort(pq)[:WORST_QUADS]
         low[quads[worst[pq[worst] < pq.min() + 0.1]].ravel()] = True
         for n in np.flatnonzero(free & low):
-            ks = at[int(n)]
-            qs, ns = quads[ks], nq[ks]
-            e1, e2 = _tangents(ns.mean(0))
+            n = int(n)
+            if n not in local:  # what does not move: the node's quads, their normals,
+                # the node's corners in them and its directions
+                qs, ns = quads[at[n]], nq[at[n]]
+                e1, e2 = _tangents(ns.mean(0))
+                local[n] = (qs, ns, qs == n, _STAY_DIRS[:, :1] * e1 + _STAY_DIRS[:, 1:] * e2)
+            qs, ns, mine, dirs = local[n]
             p = x[qs]
-            others = p[qs != n]
-            h = float(np.min(np.linalg.norm(others - x[n], axis=1)))
-            cand = x[n] + 0.05 * h * (_STAY_DIRS[:, :1] * e1 + _STAY_DIRS[:, 1:] * e2)
+            h = float(np.min(np.linalg.norm(p[~mine] - x[n], axis=1)))
+            cand = x[n] + 0.05 * h * dirs
             trial = np.broadcast_to(p, (len(cand),) + p.shape).copy()
-            trial[:, qs == n] = cand[:, None, :]
+            trial[:, mine] = cand[:, None, :]
             qc = _corner_quality(trial, ns[None]).min(axis=1)
             here = float(qc[0])  # the first candidate: the node where it is
             k = 1 + int(np.argmax(qc[1:]))

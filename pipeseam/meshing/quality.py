@@ -249,14 +249,26 @@ def _rotation_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
     not by their shadows in the surface's tangent plane, and the reference depends on
     the node order: a thin quad at a cusp whose first three nodes are almost in a line
     has a reference normal that can tilt anywhere."""
-    a = np.roll(p, -1, axis=-2) - p  # corner k: edges to k + 1 and to k - 1
-    b = np.roll(p, 1, axis=-2) - p
-    c = np.cross(a, b)
-    m = 2 * np.sqrt((c * c).sum(-1)) / np.maximum((a * a).sum(-1) + (b * b).sum(-1), 1e-300)
-    agree = np.einsum("...kd,...rd->...kr", c, c) >= 0  # corner k against reference r
+    # component by component (the smoothing calls this on a few quads at a time, where
+    # numpy's per-call cost is all: half the time of np.roll, np.cross and einsum, the
+    # same values to the bit)
+    p = np.asarray(p, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    ax, ay, az = x[..., _NEXT] - x, y[..., _NEXT] - y, z[..., _NEXT] - z  # corner k: edges
+    bx, by, bz = x[..., _PREV] - x, y[..., _PREV] - y, z[..., _PREV] - z  # to k + 1, k - 1
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx  # a x b
+    m = 2 * np.sqrt(cx * cx + cy * cy + cz * cz) / np.maximum(
+        (ax * ax + ay * ay + az * az) + (bx * bx + by * by + bz * bz), 1e-300)
+    agree = (cx[..., :, None] * cx[..., None, :] + cy[..., :, None] * cy[..., None, :]
+             + cz[..., :, None] * cz[..., None, :]) >= 0  # corner k against reference r
     worst = np.where(agree, m[..., :, None], -m[..., :, None]).min(axis=-2)
-    facing = (c * np.asarray(normal)[..., None, :]).sum(-1) >= 0
+    n = np.asarray(normal, dtype=float)
+    facing = (cx * n[..., None, 0] + cy * n[..., None, 1] + cz * n[..., None, 2]) >= 0
     return np.where(facing, worst, -np.abs(worst))
+
+
+#: A quad's corners' next and previous corners.
+_NEXT, _PREV = np.array([1, 2, 3, 0]), np.array([3, 0, 1, 2])
 
 
 def _pair_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -276,7 +288,8 @@ def _corner_quality(p: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """gmsh's minSICN of linear quads ``p`` (..., 4, 3) written in their best node order
     (:func:`gmsh_order`), in either orientation, negative where a quad is flipped against
     the surface's ``normal`` (:func:`_pair_quality`)."""
-    return _pair_quality(p, normal).max(axis=-1)
+    r = _rotation_quality(p, normal)  # the better pair, without stacking the two
+    return np.maximum(np.minimum(r[..., 1], r[..., 3]), np.minimum(r[..., 0], r[..., 2]))
 
 
 def quad_quality(x: np.ndarray, quads: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(PY) examples/demo.py --out out
 
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadgroup
+	$(PY) -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet libigl

@@ -192,7 +192,21 @@ def _layout_quality(angles: list[float], arcs: list[int], m: int, rho: float,
 def _layout(angles: list[float], arcs: list[int], radius: float, st) -> tuple[float, float]:
     """The central block's corner radius (fraction of the radius) and bulge (degrees)
     that give the best predicted quality (:func:`_layout_quality`), the count across
-    the O-grid blocks being what the count solver will give them."""
+    the O-grid blocks being what the count solver will give them (remembered: a model
+    is often meshed twice, and alike discs are common)."""
+    key = (tuple(angles), tuple(arcs), radius, st.size, st.min_elements)
+    if key not in _LAYOUTS:
+        if len(_LAYOUTS) > 4096:
+            _LAYOUTS.clear()
+        _LAYOUTS[key] = _best_layout(angles, arcs, radius, st)
+    return _LAYOUTS[key]
+
+
+_LAYOUTS: dict[tuple, tuple[float, float]] = {}
+
+
+def _best_layout(angles: list[float], arcs: list[int], radius: float, st
+                 ) -> tuple[float, float]:
     best = None
     for rho in RHOS:
         m = max(st.min_elements, int(round((1 - rho) * radius / st.size)))
